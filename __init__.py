@@ -1,0 +1,37 @@
+"""Motion Grammar: the Blender extension entry point (no ``bl_info``; see blender_manifest.toml).
+
+``register()`` registers the UI packages in order: ``operators`` (which also registers the
+property groups they own) and then ``panels``; ``unregister()`` undoes it in reverse. Each of
+those packages lists its modules in ``MODULES`` (see their docstrings for the convention).
+The engine ``motion_grammar_addon`` never imports ``bpy`` and needs no registration.
+"""
+
+from __future__ import annotations
+
+import logging
+
+log = logging.getLogger(__name__)
+
+
+def _ui_packages():
+    from . import operators, panels
+
+    return (operators, panels)
+
+
+def register() -> None:
+    done = []
+    try:
+        for package in _ui_packages():
+            package.register()
+            done.append(package)
+    except Exception:
+        # A half-registered add-on makes bpy 4.5 hang at exit: roll back what was done.
+        for package in reversed(done):
+            package.unregister()
+        raise
+
+
+def unregister() -> None:
+    for package in reversed(_ui_packages()):
+        package.unregister()

@@ -1,0 +1,296 @@
+"""Own Earley parser (pure Python, no NLTK at run time): recognition, parse trees, suggestion.
+
+Empty productions are handled with the Aycock-Horspool fix: when the predictor meets a
+nullable nonterminal after the dot it also advances the dot over it, so completions of empty
+spans never need to revisit a column. The predictor also runs on the last column, which makes
+the next-terminal suggestion exact (it includes terminals reachable through nullable symbols).
+
+Items are plain ints ``dotted_rule * stride + origin`` (stride = n + 1): advancing the dot is
+``item + stride``, which keeps the inner loop to a few integer operations.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Sequence
+
+from .model import ParseNode
+
+if TYPE_CHECKING:
+    from .model import Grammar
+
+_COMPLETE, _TERMINAL, _NONTERMINAL = 0, 1, 2
+
+
+class EarleyTables:
+    """Dotted-rule tables of one grammar, built once."""
+
+    def __init__(self, grammar: "Grammar") -> None:
+        self.grammar = grammar
+        base: list[int] = []
+        nxt: list[str | None] = []
+        kind: list[int] = []
+        lhs: list[str] = []
+        prod: list[int] = []
+        dot: list[int] = []
+        for p in grammar.productions:
+            base.append(len(nxt))
+            for k in range(len(p.rhs) + 1):
+                sym = p.rhs[k] if k < len(p.rhs) else None
+                nxt.append(sym)
+                kind.append(_COMPLETE if sym is None else
+                            _TERMINAL if grammar.is_terminal(sym) else _NONTERMINAL)
+                lhs.append(p.lhs)
+                prod.append(p.index)
+                dot.append(k)
+        self.base = tuple(base)
+        self.next = tuple(nxt)
+        self.kind = tuple(kind)
+        self.lhs = tuple(lhs)
+        self.prod = tuple(prod)
+        self.dot = tuple(dot)
+        self.init = {nt: tuple(base[i] for i in grammar.by_lhs[nt]) for nt in grammar.nonterminals}
+        self.nullable = grammar.nullable
+        self.empty_trees = self._empty_trees(grammar)
+
+    @staticmethod
+    def _empty_trees(grammar: "Grammar") -> dict[str, ParseNode]:
+        """The smallest parse tree with an empty yield, per nullable nonterminal."""
+        best: dict[str, tuple[float, int]] = {nt: (math.inf, -1) for nt in grammar.nullable}
+        changed = True
+        while changed:
+            changed = False
+            for p in grammar.productions:
+                if p.lhs in best and all(s in best for s in p.rhs):
+                    size = 1 + sum(best[s][0] for s in p.rhs)
+                    if size < best[p.lhs][0]:
+                        best[p.lhs] = (size, p.index)
+                        changed = True
+
+        def build(sym: str) -> ParseNode:
+            index = best[sym][1]
+            return ParseNode(sym, [build(s) for s in grammar.productions[index].rhs], index)
+
+        return {nt: build(nt) for nt in best}
+
+
+@dataclass
+class Chart:
+    """The Earley chart of one token string from one start symbol."""
+
+    tokens: tuple[str, ...]
+    start: str
+    stride: int
+    columns: list[set[int]]
+    completed: list[dict[str, list[int]]]
+    terminals_next: list[set[str]]
+    broke_at: int | None  # first token index that no item could scan (None = all scanned)
+
+    @property
+    def n(self) -> int:
+        return len(self.tokens)
+
+    def complete(self, tables: EarleyTables) -> bool:
+        if self.broke_at is not None:
+            return False
+        return 0 in self.completed[self.n].get(self.start, ())
+
+
+def build_chart(grammar: "Grammar", tokens: Sequence[str], start: str) -> Chart:
+    tables = grammar.earley
+    tokens = tuple(tokens)
+    n = len(tokens)
+    stride = n + 1
+    t_next, t_kind, t_lhs, t_init = tables.next, tables.kind, tables.lhs, tables.init
+    nullable = tables.nullable
+    columns: list[set[int]] = []
+    completed: list[dict[str, list[int]]] = []
+    waiting_cols: list[dict[str, list[int]]] = []
+    terminals_next: list[set[str]] = []
+    pending = [d * stride for d in t_init[start]]
+    broke_at: int | None = None
+    for j in range(n + 1):
+        col_set: set[int] = set(pending)
+        col_list: list[int] = list(dict.fromkeys(pending))
+        waiting: dict[str, list[int]] = {}
+        done: dict[str, list[int]] = {}
+        scan: dict[str, list[int]] = {}
+        predicted: set[str] = set()
+        idx = 0
+        while idx < len(col_list):
+            item = col_list[idx]
+            idx += 1
+            dr = item // stride
+            k = t_kind[dr]
+            if k == _NONTERMINAL:
+                sym = t_next[dr]
+                lst = waiting.get(sym)
+                if lst is None:
+                    waiting[sym] = [item]
+                else:
+                    lst.append(item)
+                if sym not in predicted:
+                    predicted.add(sym)
+                    for d in t_init[sym]:
+                        new = d * stride + j
+                        if new not in col_set:
+                            col_set.add(new)
+                            col_list.append(new)
+                if sym in nullable:
+                    new = item + stride
+                    if new not in col_set:
+                        col_set.add(new)
+                        col_list.append(new)
+            elif k == _TERMINAL:
+                sym = t_next[dr]
+                lst = scan.get(sym)
+                if lst is None:
+                    scan[sym] = [item]
+                else:
+                    lst.append(item)
+            else:
+                a = t_lhs[dr]
+                origin = item - dr * stride
+                lst = done.get(a)
+                if lst is None:
+                    done[a] = [origin]
+                else:
+                    lst.append(origin)
+                if origin == j:
+                    continue  # empty span: a is nullable, waiting items were advanced already
+                for w in waiting_cols[origin].get(a, ()):
+                    new = w + stride
+                    if new not in col_set:
+                        col_set.add(new)
+                        col_list.append(new)
+        columns.append(col_set)
+        completed.append(done)
+        waiting_cols.append(waiting)
+        terminals_next.append(set(scan))
+        if j < n:
+            pending = [it + stride for it in scan.get(tokens[j], ())]
+            if not pending:
+                broke_at = j
+                break
+    return Chart(tokens, start, stride, columns, completed, terminals_next, broke_at)
+
+
+def recognise(grammar: "Grammar", tokens: Sequence[str], start: str) -> bool:
+    return build_chart(grammar, tokens, start).complete(grammar.earley)
+
+
+def suggest(grammar: "Grammar", prefix: Sequence[str], start: str) -> tuple[set[str], bool]:
+    chart = build_chart(grammar, prefix, start)
+    if chart.broke_at is not None:
+        return set(), False
+    return set(chart.terminals_next[chart.n]), chart.complete(grammar.earley)
+
+
+@dataclass
+class ParseReport:
+    """Outcome of checking one action string: where it breaks and what was expected there."""
+
+    valid: bool
+    tokens: tuple[str, ...]
+    start: str
+    fail_index: int | None = None      # token index that cannot be accepted; n = ends early
+    expected: frozenset[str] = frozenset()
+    unknown: tuple[str, ...] = ()       # tokens that are not terminals of the grammar
+    tree: ParseNode | None = None
+    next: frozenset[str] = field(default_factory=frozenset)
+
+    def message(self) -> str:
+        if self.valid:
+            return f"valid {self.start} string of {len(self.tokens)} actions"
+        exp = ", ".join(sorted(self.expected)) or "nothing"
+        if self.fail_index is not None and self.fail_index < len(self.tokens):
+            tok = self.tokens[self.fail_index]
+            extra = " (not a terminal of this grammar)" if tok in self.unknown else ""
+            return (f"breaks at action {self.fail_index + 1} '{tok}'{extra}: "
+                    f"expected one of {exp}")
+        return f"incomplete: the string ends after {len(self.tokens)} actions; it needs one of {exp}"
+
+
+def diagnose(grammar: "Grammar", tokens: Sequence[str], start: str) -> ParseReport:
+    tokens = tuple(tokens)
+    unknown = tuple(t for t in tokens if not grammar.is_terminal(t))
+    chart = build_chart(grammar, tokens, start)
+    if chart.broke_at is not None:
+        j = chart.broke_at
+        return ParseReport(False, tokens, start, j, frozenset(chart.terminals_next[j]), unknown)
+    nxt = frozenset(chart.terminals_next[chart.n])
+    if chart.complete(grammar.earley):
+        return ParseReport(True, tokens, start, tree=_extract(grammar, chart), next=nxt)
+    return ParseReport(False, tokens, start, len(tokens), nxt, unknown, next=nxt)
+
+
+def parse(grammar: "Grammar", tokens: Sequence[str], start: str) -> ParseNode | None:
+    chart = build_chart(grammar, tokens, start)
+    if not chart.complete(grammar.earley):
+        return None
+    return _extract(grammar, chart)
+
+
+def _extract(grammar: "Grammar", chart: Chart) -> ParseNode:
+    """One parse tree from a successful chart (right-to-left split search with memo)."""
+    tables = grammar.earley
+    stride = chart.stride
+    tokens = chart.tokens
+    prods = grammar.productions
+    memo: dict[tuple[str, int, int], ParseNode] = {}
+    active: set[tuple[str, int, int]] = set()
+
+    def build(sym: str, i: int, j: int) -> ParseNode | None:
+        if grammar.is_terminal(sym):
+            return ParseNode(sym) if j == i + 1 and tokens[i] == sym else None
+        if i == j:
+            return tables.empty_trees.get(sym)
+        key = (sym, i, j)
+        hit = memo.get(key)
+        if hit is not None:
+            return hit
+        if key in active:
+            return None  # unit cycle over the same span; another production will do
+        active.add(key)
+        try:
+            for p_index in grammar.by_lhs[sym]:
+                rhs = prods[p_index].rhs
+                full = (tables.base[p_index] + len(rhs)) * stride + i
+                if full not in chart.columns[j]:
+                    continue
+                kids = split(p_index, rhs, len(rhs), i, j)
+                if kids is not None:
+                    node = ParseNode(sym, kids, p_index)
+                    memo[key] = node
+                    return node
+            return None
+        finally:
+            active.discard(key)
+
+    def split(p_index: int, rhs: tuple[str, ...], k: int, i: int, j: int) -> list[ParseNode] | None:
+        """Children for rhs[:k] spanning tokens[i:j], given item (p, k, i) is in column j."""
+        if k == 0:
+            return [] if i == j else None
+        sym = rhs[k - 1]
+        before = (tables.base[p_index] + k - 1) * stride + i
+        if grammar.is_terminal(sym):
+            if j > i and tokens[j - 1] == sym and before in chart.columns[j - 1]:
+                rest = split(p_index, rhs, k - 1, i, j - 1)
+                if rest is not None:
+                    return rest + [ParseNode(sym)]
+            return None
+        for m in sorted(set(chart.completed[j].get(sym, ())), reverse=True):
+            if m < i or before not in chart.columns[m]:
+                continue
+            child = build(sym, m, j)
+            if child is None:
+                continue
+            rest = split(p_index, rhs, k - 1, i, m)
+            if rest is not None:
+                return rest + [child]
+        return None
+
+    tree = build(chart.start, 0, chart.n)
+    assert tree is not None, "chart says complete but no tree was found"
+    return tree

@@ -1,0 +1,242 @@
+"""Full-body motion of a scene plan: library clips placed, root-aligned and stitched.
+
+The plan (``motion-grammar/plan@1``) says which clip each player performs when and where its
+root starts. This module turns that into one continuous local-rotation motion per player:
+
+1. every clip instance is cut from the library, time-scaled to its scene frames if needed, and
+   rigidly placed so its first root sample is at ``(x, y)`` facing ``heading_deg``;
+2. the root is aligned to the plan's ``root_path`` (position and heading per frame), so what is
+   rendered is what the synthesiser scored;
+3. consecutive clips are joined with the thesis's Stitch (sec. 2.1): the boundary discontinuity
+   ``D`` is split between both sides and faded out with ``w(t) = cos(pi/2 * |t - s| / Delta)``,
+   for the root translation and for every joint rotation.
+
+Blender (``blender_io/nla.py``) writes exactly these arrays into actions, so the engine and the
+evaluated rig agree frame by frame.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import MotionGrammarError
+from ._quat import quat_about_z, quat_exp, quat_inv, quat_log, quat_mul, quat_nlerp
+from .kinematics import forward_positions, heading_angles
+
+log = logging.getLogger(__name__)
+
+STITCH_FRAMES = 8  # Delta of the warp window, frames on each side of a seam
+
+
+@dataclass
+class ClipInstance:
+    """One clip of a player's action string, where it sits in the scene."""
+
+    index: int            # position in the player's clip list
+    clip_index: int       # row in ``library.clips``
+    clip_id: str
+    terminal: str
+    start: int            # scene frames, inclusive
+    end: int
+    x: float
+    y: float
+    heading: float        # radians
+
+
+@dataclass
+class PlayerMotion:
+    """A player's stitched motion over the whole scene (court frame, metres)."""
+
+    player: str
+    team: str
+    root_positions: np.ndarray            # (F, 3)
+    rotations: np.ndarray                 # (F, J, 4) local quats (w, x, y, z)
+    instances: list[ClipInstance]
+    target_root: np.ndarray | None        # (F, 3) plan root_path [x, y, heading rad]
+    raw_positions: np.ndarray             # (F, J, 3) placed clips before stitching (for metrics)
+    seams: list[int] = field(default_factory=list)  # first scene frame of every clip after the first
+
+
+def _clip_lookup(library) -> dict[str, int]:
+    return {c.clip_id: i for i, c in enumerate(library.clips)}
+
+
+def _instances(player: dict, library, lookup: dict[str, int]) -> list[ClipInstance]:
+    out: list[ClipInstance] = []
+    pid = player.get("id", "?")
+    for k, c in enumerate(player.get("clips", [])):
+        cid = c.get("clip_id")
+        if cid not in lookup:
+            raise MotionGrammarError(
+                f"clip {cid!r} is not in the action library",
+                where=f"plan player {pid} clip {k}",
+                hint="render the plan with the library it was synthesised from")
+        out.append(ClipInstance(
+            index=k, clip_index=lookup[cid], clip_id=cid,
+            terminal=c.get("terminal", library.clips[lookup[cid]].terminal),
+            start=int(c["start_frame"]), end=int(c["end_frame"]),
+            x=float(c["x"]), y=float(c["y"]), heading=math.radians(float(c["heading_deg"]))))
+    out.sort(key=lambda i: i.start)
+    return out
+
+
+def _clip_samples(library, clip_index: int, frames: int) -> tuple[np.ndarray, np.ndarray]:
+    """The clip's root positions and rotations resampled to ``frames`` samples."""
+    clip = library.clips[clip_index]
+    rows = slice(clip.offset, clip.offset + clip.length)
+    root = np.asarray(library.root_positions[rows], dtype=np.float64)
+    rot = np.asarray(library.rotations[rows], dtype=np.float64)
+    if frames == clip.length:
+        return root, rot
+    u = np.linspace(0.0, clip.length - 1, frames)
+    lo = np.floor(u).astype(int)
+    hi = np.minimum(lo + 1, clip.length - 1)
+    t = (u - lo)[:, None]
+    root = root[lo] * (1 - t) + root[hi] * t
+    rot = quat_nlerp(rot[lo], rot[hi], t[:, :, None])
+    return root, rot
+
+
+def place_clip(skeleton, root: np.ndarray, rot: np.ndarray, x: float, y: float,
+               heading: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Rigidly move a clip so its first root sample is at (x, y) with hip heading ``heading``.
+
+    Returns placed root positions, rotations and the per-frame heading (radians).
+    """
+    positions = forward_positions(skeleton, root, rot)
+    headings = heading_angles(skeleton, positions)
+    turn = heading - headings[0]
+    c, s = math.cos(turn), math.sin(turn)
+    rel = root[:, :2] - root[0, :2]
+    placed_root = np.column_stack([c * rel[:, 0] - s * rel[:, 1] + x,
+                                   s * rel[:, 0] + c * rel[:, 1] + y, root[:, 2]])
+    placed_rot = rot.copy()
+    placed_rot[:, 0] = quat_mul(quat_about_z(turn), rot[:, 0])
+    return placed_root, placed_rot, headings + turn
+
+
+def warp_window(length: int, delta: int) -> np.ndarray:
+    """Thesis warping weights ``cos(pi/2 * t / Delta)`` for t = 0..length-1 (0 beyond Delta)."""
+    t = np.arange(length, dtype=np.float64)
+    return np.where(t <= delta, np.cos(0.5 * np.pi * t / max(delta, 1)), 0.0)
+
+
+def _stitch(root: np.ndarray, rot: np.ndarray, seam: int, lo: int, hi: int,
+            delta: int = STITCH_FRAMES) -> None:
+    """Stitch in place at ``seam`` (first frame of the later clip); [lo, hi) bound both clips.
+
+    The discontinuity ``D`` between the later clip's first frame and a one-step extrapolation of
+    the earlier clip is split: the earlier side is warped by +D/2, the later by -D/2, each faded
+    with the thesis window, so the seam frames become consecutive samples of one motion.
+    """
+    a, b = seam - 1, seam
+    if a < lo or b >= hi:
+        return
+    prev = max(a - 1, lo)
+    left = min(delta, a - lo)          # frames available before the seam (excluding a)
+    right = min(delta, hi - 1 - b)
+    # root translation
+    extrap = root[a] + (root[a] - root[prev])
+    d_root = root[b] - extrap
+    # rotations: q_b = q_e * exp(D)
+    q_a, q_p, q_b = rot[a], rot[prev], rot[b]
+    q_e = quat_mul(q_a, quat_mul(quat_inv(q_p), q_a))
+    d_rot = quat_log(quat_mul(quat_inv(q_e), q_b))          # (J, 3)
+    if left >= 0:
+        w = warp_window(left + 1, max(left, 1))[:, None]     # t = 0 at frame a
+        frames = np.arange(a, a - left - 1, -1)
+        root[frames] += 0.5 * d_root * w
+        rot[frames] = quat_mul(rot[frames], quat_exp(0.5 * d_rot[None] * w[:, :, None]))
+    if right >= 0:
+        w = warp_window(right + 1, max(right, 1))[:, None]
+        frames = np.arange(b, b + right + 1)
+        root[frames] -= 0.5 * d_root * w
+        rot[frames] = quat_mul(rot[frames], quat_exp(-0.5 * d_rot[None] * w[:, :, None]))
+
+
+def _wrap(angle: np.ndarray) -> np.ndarray:
+    return (angle + np.pi) % (2 * np.pi) - np.pi
+
+
+def player_motion(player: dict, library, frame_count: int,
+                  lookup: dict[str, int] | None = None, stitch: bool = True) -> PlayerMotion:
+    """Build one player's continuous motion from the plan entry ``player``."""
+    skeleton = library.skeleton
+    lookup = lookup if lookup is not None else _clip_lookup(library)
+    instances = _instances(player, library, lookup)
+    pid = player.get("id", "?")
+    if not instances:
+        raise MotionGrammarError("player has no clips", where=f"plan player {pid}",
+                                 hint="re-run synthesis; every player needs an action string")
+    joints = len(skeleton.names)
+    root = np.zeros((frame_count, 3))
+    rot = np.zeros((frame_count, joints, 4))
+    heading = np.zeros(frame_count)
+    filled = np.zeros(frame_count, dtype=bool)
+    for inst in instances:
+        n = inst.end - inst.start + 1
+        if n <= 0:
+            raise MotionGrammarError(f"clip {inst.clip_id} ends before it starts",
+                                     where=f"plan player {pid} clip {inst.index}")
+        r, q = _clip_samples(library, inst.clip_index, n)
+        pr, pq, ph = place_clip(skeleton, r, q, inst.x, inst.y, inst.heading)
+        frames = np.arange(inst.start, inst.end + 1)
+        keep = (frames >= 0) & (frames < frame_count)
+        root[frames[keep]], rot[frames[keep]], heading[frames[keep]] = pr[keep], pq[keep], ph[keep]
+        filled[frames[keep]] = True
+    if not filled.any():
+        raise MotionGrammarError("no clip lies inside the scene's frames",
+                                 where=f"plan player {pid}", hint="check frame_count")
+    # hold poses across gaps (before the first clip, between clips, after the last)
+    idx = np.where(filled, np.arange(frame_count), -1)
+    idx = np.maximum.accumulate(idx)
+    first = int(np.argmax(filled))
+    idx[idx < 0] = first
+    root, rot, heading = root[idx], rot[idx], heading[idx]
+
+    target = None
+    if player.get("root_path") is not None:
+        target = np.asarray(player["root_path"], dtype=np.float64)
+        if target.shape != (frame_count, 3):
+            raise MotionGrammarError(
+                f"root_path has shape {target.shape}, expected ({frame_count}, 3)",
+                where=f"plan player {pid}", hint="root_path needs one [x, y, heading_deg] per frame")
+        target = target.copy()
+        target[:, 2] = np.radians(target[:, 2])
+        residual = np.linalg.norm(target[:, :2] - root[:, :2], axis=1)
+        if residual.max() > 0.05:
+            log.info("player %s: plan root_path differs from the placed clips by up to %.3f m; "
+                     "following root_path", pid, residual.max())
+        turn = _wrap(target[:, 2] - heading)
+        root[:, :2] = target[:, :2]
+        rot[:, 0] = quat_mul(quat_about_z(turn), rot[:, 0])
+    raw_positions = forward_positions(skeleton, root, rot)
+    seams = [i.start for i in instances[1:] if 0 < i.start < frame_count]
+    if stitch:
+        starts = [0] + [min(max(i.start, 0), frame_count) for i in instances[1:]] + [frame_count]
+        for k in range(1, len(instances)):
+            _stitch(root, rot, starts[k], starts[k - 1], starts[k + 1])
+    rot /= np.linalg.norm(rot, axis=-1, keepdims=True)
+    return PlayerMotion(player=pid, team=player.get("team", "offense"), root_positions=root,
+                        rotations=rot, instances=instances, target_root=target,
+                        raw_positions=raw_positions, seams=seams)
+
+
+def player_motions(plan: dict, library, stitch: bool = True) -> dict[str, PlayerMotion]:
+    """Every player's stitched motion, keyed by player id, in plan order."""
+    frame_count = int(plan["frame_count"])
+    lookup = _clip_lookup(library)
+    return {p["id"]: player_motion(p, library, frame_count, lookup, stitch)
+            for p in plan.get("players", [])}
+
+
+def world_poses(plan: dict, library) -> dict[str, np.ndarray]:
+    """Stitched full-body world joint positions (F, J, 3) per player."""
+    out = {}
+    for pid, m in player_motions(plan, library).items():
+        out[pid] = forward_positions(library.skeleton, m.root_positions, m.rotations)
+    return out

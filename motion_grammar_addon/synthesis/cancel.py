@@ -1,0 +1,28 @@
+"""Cooperative cancellation: the sampler polls the token between short batches of jumps."""
+
+from __future__ import annotations
+
+import threading
+from typing import Callable
+
+
+class CancelToken:
+    """Set from any thread (a UI button, a signal handler); the sampler stops within 0.2 s
+    and returns the best scene found so far. ``check`` may also wrap a callback that returns
+    True when the caller wants to stop."""
+
+    def __init__(self, callback: Callable[[], bool] | None = None) -> None:
+        self._event = threading.Event()
+        self._callback = callback
+
+    def cancel(self) -> None:
+        self._event.set()
+
+    @property
+    def cancelled(self) -> bool:
+        if self._event.is_set():
+            return True
+        if self._callback is not None and self._callback():
+            self._event.set()
+            return True
+        return False

@@ -1,0 +1,85 @@
+"""Instantiation: a player's clip sequence placed in the court (thesis 3.2.1).
+
+Clip k starts at scene frame ``start[k]`` (clips follow each other without overlap) at the
+root placement ``place[k] = (x, y, heading)``; placements compose each clip's root advance
+and heading change from the player's start circle and facing. The per-frame root path is the
+clips' local paths rotated and moved to their placements. All of it is a handful of numpy
+operations over the clips, so a jump only re-instantiates the player it changed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .features import LibraryFeatures
+
+
+@dataclass
+class Instance:
+    """One player's instantiated clips. ``path`` is (frames, 3) [x, y, heading(rad)]."""
+
+    clips: np.ndarray      # (n,) library indices
+    start: np.ndarray      # (n+1,) scene frame of each clip's first frame; last = length
+    place: np.ndarray      # (n+1, 3) placement at each clip start; last = end placement
+    path: np.ndarray       # (start[-1], 3)
+    event_frame: np.ndarray  # (n,) scene frame of each clip's key event
+    event_pose: np.ndarray   # (n,3) world pose at the event
+    mid_frame: np.ndarray    # (n,)
+    mid_pose: np.ndarray     # (n,3)
+
+    @property
+    def num_frames(self) -> int:
+        return int(self.start[-1])
+
+    def pose_at(self, frames: np.ndarray) -> np.ndarray:
+        """World [x, y, heading] at scene frames (held at the last frame after the end)."""
+        f = np.clip(np.asarray(frames, dtype=np.int64), 0, self.path.shape[0] - 1)
+        return self.path[f]
+
+
+def _to_world(place: np.ndarray, local: np.ndarray) -> np.ndarray:
+    """Local poses (m,3) in frames ``place`` (m,3) -> world (m,3)."""
+    c, s = np.cos(place[:, 2]), np.sin(place[:, 2])
+    out = np.empty_like(local)
+    out[:, 0] = place[:, 0] + c * local[:, 0] - s * local[:, 1]
+    out[:, 1] = place[:, 1] + s * local[:, 0] + c * local[:, 1]
+    out[:, 2] = place[:, 2] + local[:, 2]
+    return out
+
+
+def compose(start_pose: np.ndarray, advance: np.ndarray) -> np.ndarray:
+    """Placements (n+1, 3) from a start pose and per-clip local advances (n, 3)."""
+    n = advance.shape[0]
+    place = np.empty((n + 1, 3))
+    place[0] = start_pose
+    heading = start_pose[2] + np.concatenate(([0.0], np.cumsum(advance[:, 2])))
+    place[:, 2] = heading
+    c, s = np.cos(heading[:-1]), np.sin(heading[:-1])
+    dx = c * advance[:, 0] - s * advance[:, 1]
+    dy = s * advance[:, 0] + c * advance[:, 1]
+    place[1:, 0] = start_pose[0] + np.cumsum(dx)
+    place[1:, 1] = start_pose[1] + np.cumsum(dy)
+    return place
+
+
+def instantiate(features: LibraryFeatures, clips: np.ndarray, start_pose: np.ndarray,
+                with_path: bool = True) -> Instance:
+    """Place ``clips`` one after another from ``start_pose`` = (x, y, heading)."""
+    clips = np.asarray(clips, dtype=np.int64)
+    place = compose(np.asarray(start_pose, dtype=np.float64), features.advance[clips])
+    lengths = features.length[clips]
+    start = np.concatenate(([0], np.cumsum(lengths))).astype(np.int64)
+    ev_frame = start[:-1] + features.event[clips]
+    ev_pose = _to_world(place[:-1], features.event_pose[clips])
+    mid_frame = start[:-1] + (lengths - 1) // 2
+    mid_pose = _to_world(place[:-1], features.mid_pose[clips])
+    if with_path and clips.size:
+        local = np.concatenate([features.local_paths[c] for c in clips])
+        frame_place = np.repeat(place[:-1], lengths, axis=0)
+        path = _to_world(frame_place, local)
+    else:
+        path = np.asarray(start_pose, dtype=np.float64)[None, :].copy()
+    return Instance(clips=clips, start=start, place=place, path=path, event_frame=ev_frame,
+                    event_pose=ev_pose, mid_frame=mid_frame, mid_pose=mid_pose)

@@ -1,0 +1,250 @@
+"""What the board does not say but implies: time order, who holds the ball, where players are.
+
+Time order (diagram-format.md "What the reader must infer"): a player's elements run in the
+order listed (a pass is an element of both the passer and the receiver, a screen also of the
+screened defender), unless both carry different ``step`` numbers; every element of step k
+comes after every element of step k-1. These links form a precedence graph; a cycle is a link
+running backward in time and makes the diagram infeasible.
+
+The ball is then traced along that order: the first passer or shooter holds it at the start;
+each pass hands it to the receiver; a shot ends it. Any pass or shot by a player who does not
+hold the ball at that moment needs a second ball and is infeasible.
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+from dataclasses import dataclass
+
+from .model import Diagram, Element, Point
+
+Edge = tuple[int, int]
+
+
+@dataclass(frozen=True)
+class TimeOrder:
+    """The precedence graph of a diagram and one linear order consistent with it."""
+
+    order: tuple[int, ...]                       # element indices, earliest first
+    edges: tuple[Edge, ...]                      # (before, after), deduplicated, sorted
+    reasons: dict[Edge, str]                     # why each edge exists
+    sequences: dict[str, tuple[int, ...]]        # per player: its elements in time order
+    problems: tuple[str, ...]                    # cycles; empty when the order is valid
+
+
+@dataclass(frozen=True)
+class BallFlow:
+    """Who has the ball when."""
+
+    holder: str | None                           # initial ball holder (None: no ball in play)
+    events: tuple[int, ...]                      # pass and shoot elements in ball order
+    holding: dict[tuple[str, int], bool]         # (player, element) -> holds the ball as it starts
+    holder_after: dict[int, str | None]          # element -> who holds the ball after it
+    problems: tuple[str, ...]
+
+
+def timeline_members(diagram: Diagram) -> dict[str, list[Element]]:
+    """Per player, the elements on its own timeline in listed order."""
+    members: dict[str, list[Element]] = {p.id: [] for p in diagram.players}
+    for e in diagram.elements:
+        for pid in e.participants():
+            if pid in members:
+                members[pid].append(e)
+        if e.type == "screen" and e.on in members and e.on not in e.participants():
+            members[e.on].append(e)
+    return members
+
+
+def _raw_edges(diagram: Diagram, members: dict[str, list[Element]]) -> dict[Edge, str]:
+    reasons: dict[Edge, str] = {}
+    for pid, elems in members.items():
+        for a, b in zip(elems, elems[1:]):
+            if a.step is not None and b.step is not None and a.step != b.step:
+                continue                          # the step numbers decide, below
+            reasons.setdefault((a.index, b.index), f"{pid}'s elements are listed in this order")
+    levels = sorted({e.step for e in diagram.elements if e.step is not None})
+    for lo, hi in zip(levels, levels[1:]):
+        for a in (e for e in diagram.elements if e.step == lo):
+            for b in (e for e in diagram.elements if e.step == hi):
+                reasons.setdefault((a.index, b.index), f"step {lo} comes before step {hi}")
+    return reasons
+
+
+def _kahn(n: int, edges: list[Edge]) -> tuple[list[int], set[int]]:
+    """Topological order preferring the listed order; returns (order, nodes left on cycles)."""
+    succ: list[list[int]] = [[] for _ in range(n)]
+    indeg = [0] * n
+    for a, b in edges:
+        succ[a].append(b)
+        indeg[b] += 1
+    heap = [i for i in range(n) if indeg[i] == 0]
+    heapq.heapify(heap)
+    order: list[int] = []
+    while heap:
+        i = heapq.heappop(heap)
+        order.append(i)
+        for j in succ[i]:
+            indeg[j] -= 1
+            if indeg[j] == 0:
+                heapq.heappush(heap, j)
+    return order, set(range(n)) - set(order)
+
+
+def _cycles(left: set[int], reasons: dict[Edge, str]) -> list[list[int]]:
+    """One cycle per tangle of nodes that Kahn could not order."""
+    succ: dict[int, list[int]] = {i: [] for i in left}
+    for a, b in sorted(reasons):
+        if a in left and b in left:
+            succ[a].append(b)
+    remaining = set(left)
+    found: list[list[int]] = []
+    while remaining:
+        node = min(remaining)
+        path: list[int] = []
+        seen: dict[int, int] = {}
+        while node not in seen:
+            seen[node] = len(path)
+            path.append(node)
+            nxt = [j for j in succ[node] if j in left]
+            if not nxt:
+                break
+            node = nxt[0]
+        else:
+            cycle = path[seen[node]:]
+            if not any(set(cycle) == set(c) for c in found):
+                found.append(cycle)
+            remaining -= set(cycle)
+            remaining -= set(path)
+            continue
+        remaining -= set(path)
+    return found
+
+
+def _cycle_message(diagram: Diagram, cycle: list[int], reasons: dict[Edge, str]) -> str:
+    parts = []
+    loop = cycle + [cycle[0]]
+    for a, b in zip(loop, loop[1:]):
+        parts.append(f"{diagram.elements[a].label()} before {diagram.elements[b].label()} "
+                     f"({reasons[(a, b)]})")
+    return ("the time order has a cycle, a link runs backward in time: " + "; ".join(parts)
+            + ". Fix: renumber the steps or reorder the elements so that every player's "
+              "elements run forward in time")
+
+
+def time_order(diagram: Diagram) -> TimeOrder:
+    """Precedence graph, cycle check and a linear time order of the diagram's elements."""
+    members = timeline_members(diagram)
+    reasons = _raw_edges(diagram, members)
+    n = len(diagram.elements)
+    order, left = _kahn(n, list(reasons))
+    if left:
+        problems = tuple(_cycle_message(diagram, c, reasons) for c in _cycles(left, reasons))
+        return TimeOrder(order=(), edges=tuple(sorted(reasons)), reasons=reasons,
+                         sequences={}, problems=problems)
+    position = {e: k for k, e in enumerate(order)}
+    sequences: dict[str, tuple[int, ...]] = {}
+    for pid, elems in members.items():
+        seq = tuple(sorted((e.index for e in elems), key=position.__getitem__))
+        sequences[pid] = seq
+        for a, b in zip(seq, seq[1:]):            # make every player's own sequence total
+            reasons.setdefault((a, b), f"{pid} does one thing after another")
+    return TimeOrder(order=tuple(order), edges=tuple(sorted(reasons)), reasons=reasons,
+                     sequences=sequences, problems=())
+
+
+def ball_flow(diagram: Diagram, order: TimeOrder) -> BallFlow:
+    """Trace the ball along the time order; report every moment that needs two balls."""
+    elements = diagram.elements
+    events = [i for i in order.order if elements[i].type in ("pass", "shoot")]
+    problems: list[str] = []
+    holder: str | None = elements[events[0]].player if events else None
+    current = holder
+    got_it: int | None = None                     # element where ``current`` got the ball
+    dead_after: int | None = None                 # a shot ended the ball here
+    holder_after: dict[int, str | None] = {}
+    for k, i in enumerate(events):
+        e = elements[i]
+        actor = e.player
+        verb = "passes" if e.type == "pass" else "shoots"
+        if actor != current:
+            later_catch = next((j for j in events[k + 1:] if elements[j].type == "pass"
+                                and elements[j].to == actor), None)
+            if current is None and dead_after is not None:
+                problems.append(
+                    f"{e.label()}: {actor} {verb} after the shot in "
+                    f"{elements[dead_after].label()}, but a shot ends the ball; two players "
+                    f"would need a ball. Fix: remove one of them or put the shot last")
+            elif later_catch is not None:
+                problems.append(
+                    f"{e.label()}: {actor} {verb} before catching the pass of "
+                    f"{elements[later_catch].label()}, while {current} holds the ball. Fix: "
+                    f"list (or step) the pass to {actor} before this {e.type}")
+            else:
+                since = (f" since {elements[got_it].label()}" if got_it is not None
+                         else " from the start")
+                problems.append(
+                    f"{e.label()}: {actor} {verb} while {current} holds the ball{since}; that "
+                    f"needs two ball holders. Fix: add a pass from {current} to {actor} "
+                    f"before it, or remove it")
+        if e.type == "pass":
+            current, got_it, dead_after = e.to, i, None
+        else:
+            current, got_it, dead_after = None, None, i
+        holder_after[i] = current
+    holding: dict[tuple[str, int], bool] = {}
+    for pid, seq in order.sequences.items():
+        has = pid == holder
+        for i in seq:
+            e = elements[i]
+            holding[(pid, i)] = has
+            if e.type == "pass" and e.player == pid:
+                has = False
+            elif e.type == "pass" and e.to == pid:
+                has = True
+            elif e.type == "shoot" and e.player == pid:
+                has = False
+    return BallFlow(holder=holder, events=tuple(events), holding=holding,
+                    holder_after=holder_after, problems=tuple(problems))
+
+
+def player_positions(diagram: Diagram, sequences: dict[str, tuple[int, ...]]
+                     ) -> dict[tuple[str, int], tuple[Point, Point]]:
+    """(player, element) -> (where the player is as it starts, where it is when it ends).
+
+    Only the player's own paths move it; a screened defender or a receiver stays put unless
+    it moves along its own path.
+    """
+    out: dict[tuple[str, int], tuple[Point, Point]] = {}
+    for pid, seq in sequences.items():
+        pos = diagram.player(pid).at
+        for i in seq:
+            e = diagram.elements[i]
+            end = e.path[-1] if (e.path and e.player == pid) else pos
+            out[(pid, i)] = (pos, end)
+            pos = end
+    return out
+
+
+def path_start_problems(diagram: Diagram, sequences: dict[str, tuple[int, ...]],
+                        tolerance: float = 1.0) -> list[str]:
+    """Paths whose first point is more than ``tolerance`` m from where the player then is."""
+    problems = []
+    for (pid, i), (start, _end) in player_positions(diagram, sequences).items():
+        e = diagram.elements[i]
+        if not e.path or e.player != pid:
+            continue
+        gap = math.dist(start, e.path[0])
+        if gap > tolerance:
+            where = "its start position" if start == diagram.player(pid).at else \
+                "the end of its previous path"
+            problems.append(
+                f"{e.label()}: the path starts at ({e.path[0][0]:.2f}, {e.path[0][1]:.2f}), "
+                f"{gap:.2f} m from where {pid} is then ({where}, ({start[0]:.2f}, "
+                f"{start[1]:.2f})). Fix: start the path within {tolerance:g} m of the player, "
+                f"or attach it to the player standing there")
+    return problems
+
+
+def path_length(path: tuple[Point, ...]) -> float:
+    return float(sum(math.dist(a, b) for a, b in zip(path, path[1:])))

@@ -1,0 +1,94 @@
+"""What a script says: characters, their ordered actions, targets and the problems found."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+
+@dataclass(frozen=True)
+class Target:
+    """A prepositional target: "to the door" -> Target("to", "door")."""
+
+    prep: str
+    name: str
+    is_character: bool = False
+
+    def to_json(self) -> dict:
+        return {"prep": self.prep, "name": self.name}
+
+
+@dataclass
+class ScriptAction:
+    """One verb acted out by one character.
+
+    ``passive`` marks the object's side of an interaction (the receiver of a pass): its
+    ``verb`` is the counterpart (``catch``) and ``object`` names the active character.
+    ``temporal`` holds words such as "then", "while", "after" with the verb they relate to.
+    """
+
+    verb: str
+    sentence: int
+    token: int
+    object: str | None = None
+    targets: list[Target] = field(default_factory=list)
+    particle: str | None = None
+    passive: bool = False
+    temporal: list[tuple[str, str | None]] = field(default_factory=list)
+    order: float = 0.0
+
+    @property
+    def phrase(self) -> str:
+        """The verb with its particle ("lay in", "pick up"), used to find a motion."""
+        return f"{self.verb} {self.particle}" if self.particle else self.verb
+
+    def to_json(self) -> dict:
+        data = {"verb": self.verb, "object": self.object,
+                "targets": [t.to_json() for t in self.targets], "sentence": self.sentence}
+        if self.particle:
+            data["particle"] = self.particle
+        if self.passive:
+            data["passive"] = True
+        if self.temporal:
+            data["temporal"] = [{"word": w, "ref": r} for w, r in self.temporal]
+        return data
+
+
+@dataclass
+class ScriptCharacter:
+    name: str
+    actions: list[ScriptAction] = field(default_factory=list)
+
+    def to_json(self) -> dict:
+        return {"name": self.name, "actions": [a.to_json() for a in self.actions]}
+
+
+@dataclass(frozen=True)
+class Problem:
+    """Something the reader could not understand; the rest of the script still animates."""
+
+    sentence: int
+    word: str
+    message: str
+
+    def __str__(self) -> str:
+        where = f"sentence {self.sentence + 1}"
+        return f"{where}, '{self.word}': {self.message}" if self.word else f"{where}: {self.message}"
+
+    def to_json(self) -> dict:
+        return {"sentence": self.sentence, "word": self.word, "message": self.message}
+
+
+@dataclass
+class ParsedScript:
+    sentences: list[str]
+    characters: list[ScriptCharacter]
+    problems: list[Problem]
+    objects: list[str] = field(default_factory=list)
+
+    def character(self, name: str) -> ScriptCharacter | None:
+        return next((c for c in self.characters if c.name == name), None)
+
+    def to_json(self) -> dict:
+        return {"characters": [c.to_json() for c in self.characters],
+                "objects": list(self.objects),
+                "problems": [p.to_json() for p in self.problems]}
