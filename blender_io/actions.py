@@ -96,22 +96,20 @@ def placed_motion_arrays(motion, target_xy: tuple[float, float], target_heading:
     return placed_root, rotations
 
 
-def _new_fcurve(bag, data_path: str, index: int, group):
-    fc = bag.fcurves.new(data_path, index=index)
-    fc.group = group
-    return fc
-
-
-def _fill(fc, frame_numbers: np.ndarray, values: np.ndarray, interpolation: int) -> None:
-    n = len(frame_numbers)
-    kps = fc.keyframe_points
-    kps.add(n)
-    co = np.empty((n, 2), dtype=np.float32)
-    co[:, 0] = frame_numbers
-    co[:, 1] = values
-    kps.foreach_set("co", co.ravel())
-    kps.foreach_set("interpolation", np.full(n, interpolation, dtype=np.int32))
-    fc.update()
+def _curve_table(skeleton, channels: PoseChannels) -> tuple[list[tuple[int, str, int]], np.ndarray]:
+    """Every F-Curve to write as ``(joint, data path, array index)`` and its values (K, F)."""
+    specs: list[tuple[int, str, int]] = []
+    columns: list[np.ndarray] = []
+    for j, joint in enumerate(skeleton.names):
+        base = f'pose.bones["{bpy.utils.escape_identifier(joint)}"]'
+        for k in range(4):
+            specs.append((j, base + ".rotation_quaternion", k))
+            columns.append(channels.quaternions[:, j, k])
+        if channels.moving[j]:
+            for k in range(3):
+                specs.append((j, base + ".location", k))
+                columns.append(channels.locations[:, j, k])
+    return specs, np.stack(columns)
 
 
 def write_action(skeleton, root_positions: np.ndarray, rotations: np.ndarray, name: str, *,
@@ -122,28 +120,35 @@ def write_action(skeleton, root_positions: np.ndarray, rotations: np.ndarray, na
 
     Returns ``(action, slot)``; the slot is an ``OBJECT`` slot that fits any armature built
     from this skeleton by ``build_armature``. Always assign the slot explicitly.
+    Keys are written with one ``keyframe_points.add`` and ``foreach_set`` per curve; they are
+    already sorted, and LINEAR/CONSTANT keys need no handles, so no ``FCurve.update()``.
     """
     channels = pose_channels(skeleton, root_positions, rotations, joint_translations, frames)
     num_frames = channels.quaternions.shape[0]
-    frame_numbers = frame_start + np.arange(num_frames, dtype=np.float64)
-    interp = _INTERPOLATION[interpolation]
+    specs, values = _curve_table(skeleton, channels)
+    co = np.empty((len(specs), num_frames, 2), dtype=np.float32)
+    co[:, :, 0] = frame_start + np.arange(num_frames, dtype=np.float32)
+    co[:, :, 1] = values
+    # a list: foreach_set on an enum takes Python ints fastest (numpy int32 is slower here)
+    interp = [_INTERPOLATION[interpolation]] * num_frames
+    bezier = interpolation == "BEZIER"
 
     action = bpy.data.actions.new(name)
     slot = action.slots.new(id_type='OBJECT', name=slot_name)
-    layer = action.layers.new("Layer")
-    strip = layer.strips.new(type='KEYFRAME')
-    bag = strip.channelbag(slot, ensure=True)
-    for j, joint in enumerate(skeleton.names):
-        group = bag.groups.new(joint)
-        base = f'pose.bones["{bpy.utils.escape_identifier(joint)}"]'
-        for k in range(4):
-            _fill(_new_fcurve(bag, base + ".rotation_quaternion", k, group), frame_numbers,
-                  channels.quaternions[:, j, k], interp)
-        if channels.moving[j]:
-            for k in range(3):
-                _fill(_new_fcurve(bag, base + ".location", k, group), frame_numbers,
-                      channels.locations[:, j, k], interp)
-    action.use_fake_user = False
+    bag = action.layers.new("Layer").strips.new(type='KEYFRAME').channelbag(slot, ensure=True)
+    groups = {}
+    for (j, path, index), curve_co in zip(specs, co):
+        group = groups.get(j)
+        if group is None:
+            group = groups[j] = bag.groups.new(skeleton.names[j])
+        fc = bag.fcurves.new(path, index=index)
+        fc.group = group
+        kps = fc.keyframe_points
+        kps.add(num_frames)
+        kps.foreach_set("co", curve_co.ravel())
+        kps.foreach_set("interpolation", interp)
+        if bezier:
+            fc.update()
     action["mg_skeleton_signature"] = armature_mod.skeleton_signature(skeleton)
     return action, slot
 

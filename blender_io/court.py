@@ -360,16 +360,16 @@ def build_court(scene: bpy.types.Scene | None = None) -> bpy.types.Collection:
     bc_data.lens = 30.0
     bc_data.clip_end = 200.0
     bc = bpy.data.objects.new(BROADCAST_CAMERA_NAME, bc_data)
-    bc.location = (15.5, 5.2, 7.0)
-    _look_at(bc, (0.0, 4.2, 0.6))
+    bc.location = (12.5, 10.0, 7.0)      # high on the sideline, toward half court
+    _look_at(bc, (0.0, 2.6, 1.0))
     bc[PART_PROP] = "broadcast_camera"
     coll.objects.link(bc)
 
     sun_data = bpy.data.lights.new("Court Sun", 'SUN')
-    sun_data.energy = 3.0
+    sun_data.energy = 2.2
     sun = bpy.data.objects.new("Court Sun", sun_data)
     sun.location = (4.0, 2.0, 12.0)
-    sun.rotation_euler = (math.radians(35), math.radians(10), math.radians(30))
+    sun.rotation_euler = (math.radians(12), math.radians(6), math.radians(30))   # short shadows
     sun[PART_PROP] = "sun"
     coll.objects.link(sun)
 

@@ -18,6 +18,9 @@ from ._registry import load_modules, register_modules, unregister_modules
 
 MODULES: tuple[str, ...] = (
     "library_ops",
+    "tactics_ops",
+    "grammar_ops",
+    "synthesis_ops",
 )
 
 

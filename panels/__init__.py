@@ -13,6 +13,9 @@ from ..operators._registry import load_modules, register_modules, unregister_mod
 
 MODULES: tuple[str, ...] = (
     "library_panel",
+    "tactics_panel",
+    "grammar_panel",
+    "synthesis_panel",
 )
 
 

@@ -11,7 +11,9 @@ Items are plain ints ``dotted_rule * stride + origin`` (stride = n + 1): advanci
 
 from __future__ import annotations
 
+import bisect
 import math
+import sys
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Sequence
 
@@ -77,7 +79,12 @@ class EarleyTables:
 
 @dataclass
 class Chart:
-    """The Earley chart of one token string from one start symbol."""
+    """The Earley chart of one token string from one start symbol.
+
+    With Leo's optimisation the completions inside a deterministic right-recursive chain are
+    not stored; ``has_item``/``origins`` add them back on demand (only for the columns that a
+    caller asks about), walking the chain links recorded while parsing.
+    """
 
     tokens: tuple[str, ...]
     start: str
@@ -86,15 +93,54 @@ class Chart:
     completed: list[dict[str, list[int]]]
     terminals_next: list[set[str]]
     broke_at: int | None  # first token index that no item could scan (None = all scanned)
+    leo_links: list[dict[str, int]] = field(default_factory=list)
+    leo_used: list[list[tuple[int, int, str]]] = field(default_factory=list)
+    _implied: dict[int, tuple[set[int], dict[str, set[int]]]] = field(default_factory=dict)
 
     @property
     def n(self) -> int:
         return len(self.tokens)
 
-    def complete(self, tables: EarleyTables) -> bool:
+    def implied(self, j: int) -> tuple[set[int], dict[str, set[int]]]:
+        """Items and completions (symbol -> origins) of column j skipped by Leo chains."""
+        hit = self._implied.get(j)
+        if hit is not None:
+            return hit
+        items: set[int] = set()
+        done: dict[str, set[int]] = {}
+        stride = self.stride
+        for top, origin, sym in (self.leo_used[j] if j < len(self.leo_used) else ()):
+            ci, ca = origin, sym
+            while True:
+                w = self.leo_links[ci].get(ca)
+                if w is None:
+                    break
+                full = w + stride
+                if full == top:
+                    break
+                items.add(full)
+                dr = w // stride
+                k = w - dr * stride
+                lhs = self._lhs[dr]
+                done.setdefault(lhs, set()).add(k)
+                ci, ca = k, lhs
+        self._implied[j] = (items, done)
+        return items, done
+
+    _lhs: tuple[str, ...] = ()
+
+    def has_item(self, j: int, item: int) -> bool:
+        return item in self.columns[j] or item in self.implied(j)[0]
+
+    def origins(self, j: int, sym: str) -> set[int]:
+        out = set(self.completed[j].get(sym, ()))
+        extra = self.implied(j)[1].get(sym)
+        return out | extra if extra else out
+
+    def complete(self, tables: EarleyTables | None = None) -> bool:
         if self.broke_at is not None:
             return False
-        return 0 in self.completed[self.n].get(self.start, ())
+        return 0 in self.origins(self.n, self.start)
 
 
 def build_chart(grammar: "Grammar", tokens: Sequence[str], start: str) -> Chart:
@@ -108,9 +154,44 @@ def build_chart(grammar: "Grammar", tokens: Sequence[str], start: str) -> Chart:
     completed: list[dict[str, list[int]]] = []
     waiting_cols: list[dict[str, list[int]]] = []
     terminals_next: list[set[str]] = []
+    leo_links: list[dict[str, int]] = []       # column -> symbol -> its unique penultimate item
+    leo_tops: list[dict[str, int | None]] = []  # column -> symbol -> topmost chain item
+    leo_used: list[list[tuple[int, int, str]]] = []
+
+    def leo(i: int, sym: str) -> int | None:
+        """Topmost completed item of the deterministic chain above (sym, i), or None."""
+        chain: list[tuple[int, str, int]] = []
+        ci, ca = i, sym
+        top: int | None = None
+        while True:
+            cache = leo_tops[ci]
+            if ca in cache:
+                top = cache[ca]
+                break
+            ws = waiting_cols[ci].get(ca)
+            if ws is None or len(ws) != 1 or t_kind[ws[0] // stride + 1] != _COMPLETE:
+                cache[ca] = None
+                top = None
+                break
+            w = ws[0]
+            leo_links[ci][ca] = w
+            chain.append((ci, ca, w + stride))
+            dr = w // stride
+            k = w - dr * stride
+            if k == ci:  # the chain would stay in this column: stop here
+                top = None
+                break
+            ci, ca = k, t_lhs[dr]
+        for ci, ca, candidate in reversed(chain):
+            if top is None:
+                top = candidate
+            leo_tops[ci][ca] = top
+        return top
+
     pending = [d * stride for d in t_init[start]]
     broke_at: int | None = None
     for j in range(n + 1):
+        used: list[tuple[int, int, str]] = []
         col_set: set[int] = set(pending)
         col_list: list[int] = list(dict.fromkeys(pending))
         waiting: dict[str, list[int]] = {}
@@ -159,6 +240,13 @@ def build_chart(grammar: "Grammar", tokens: Sequence[str], start: str) -> Chart:
                     lst.append(origin)
                 if origin == j:
                     continue  # empty span: a is nullable, waiting items were advanced already
+                top = leo(origin, a)
+                if top is not None:  # Leo: jump to the top of a deterministic chain
+                    used.append((top, origin, a))
+                    if top not in col_set:
+                        col_set.add(top)
+                        col_list.append(top)
+                    continue
                 for w in waiting_cols[origin].get(a, ()):
                     new = w + stride
                     if new not in col_set:
@@ -167,13 +255,19 @@ def build_chart(grammar: "Grammar", tokens: Sequence[str], start: str) -> Chart:
         columns.append(col_set)
         completed.append(done)
         waiting_cols.append(waiting)
+        leo_links.append({})
+        leo_tops.append({})
+        leo_used.append(used)
         terminals_next.append(set(scan))
         if j < n:
             pending = [it + stride for it in scan.get(tokens[j], ())]
             if not pending:
                 broke_at = j
                 break
-    return Chart(tokens, start, stride, columns, completed, terminals_next, broke_at)
+    chart = Chart(tokens, start, stride, columns, completed, terminals_next, broke_at,
+                  leo_links, leo_used)
+    chart._lhs = t_lhs
+    return chart
 
 
 def recognise(grammar: "Grammar", tokens: Sequence[str], start: str) -> bool:
@@ -257,7 +351,7 @@ def _extract(grammar: "Grammar", chart: Chart) -> ParseNode:
             for p_index in grammar.by_lhs[sym]:
                 rhs = prods[p_index].rhs
                 full = (tables.base[p_index] + len(rhs)) * stride + i
-                if full not in chart.columns[j]:
+                if not chart.has_item(j, full):
                     continue
                 kids = split(p_index, rhs, len(rhs), i, j)
                 if kids is not None:
@@ -275,13 +369,18 @@ def _extract(grammar: "Grammar", chart: Chart) -> ParseNode:
         sym = rhs[k - 1]
         before = (tables.base[p_index] + k - 1) * stride + i
         if grammar.is_terminal(sym):
-            if j > i and tokens[j - 1] == sym and before in chart.columns[j - 1]:
+            if j > i and tokens[j - 1] == sym and chart.has_item(j - 1, before):
                 rest = split(p_index, rhs, k - 1, i, j - 1)
                 if rest is not None:
                     return rest + [ParseNode(sym)]
             return None
-        for m in sorted(set(chart.completed[j].get(sym, ())), reverse=True):
-            if m < i or before not in chart.columns[m]:
+        if k == 1:  # the first symbol must start where the production starts
+            candidates: Sequence[int] = (i,) if i in origin_set(j, sym) else ()
+        else:
+            ordered = origins(j, sym)
+            candidates = ordered[bisect.bisect_left(ordered, i):]
+        for m in candidates:  # ascending: right-recursive lists split at once
+            if not chart.has_item(m, before):
                 continue
             child = build(sym, m, j)
             if child is None:
@@ -291,6 +390,31 @@ def _extract(grammar: "Grammar", chart: Chart) -> ParseNode:
                 return rest + [child]
         return None
 
+    origin_cache: dict[tuple[int, str], list[int]] = {}
+    origin_sets: dict[tuple[int, str], set[int]] = {}
+
+    def origins(j: int, sym: str) -> list[int]:
+        key = (j, sym)
+        hit = origin_cache.get(key)
+        if hit is None:
+            hit = origin_cache[key] = sorted(chart.origins(j, sym))
+        return hit
+
+    def origin_set(j: int, sym: str) -> set[int]:
+        key = (j, sym)
+        hit = origin_sets.get(key)
+        if hit is None:
+            hit = origin_sets[key] = chart.origins(j, sym)
+        return hit
+
+    # The search recurses about once per tree level; long strings need more than Python's
+    # default limit. The limit is only ever raised (never restored lower), so a parse in
+    # another thread cannot have it pulled from under it; Python-to-Python calls in 3.11 do
+    # not grow the C stack.
+    widest = max((len(p.rhs) for p in prods), default=1)
+    needed = (widest + 2) * (chart.n + 16) + 500
+    if needed > sys.getrecursionlimit():
+        sys.setrecursionlimit(needed)
     tree = build(chart.start, 0, chart.n)
     assert tree is not None, "chart says complete but no tree was found"
     return tree

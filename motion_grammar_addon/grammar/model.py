@@ -130,18 +130,38 @@ class ParseNode:
 
     def replace(self, path: Sequence[int], new: "ParseNode") -> "ParseNode":
         """A new tree with the node at ``path`` replaced by ``new`` (spine copied)."""
-        if not path:
-            return new
-        head, rest = path[0], path[1:]
-        kids = list(self.children)
-        kids[head] = kids[head].replace(rest, new)
-        return ParseNode(self.symbol, kids, self.production)
+        spine = [self]
+        for i in path:
+            spine.append(spine[-1].children[i])
+        node = new
+        for parent, i in zip(reversed(spine[:-1]), reversed(tuple(path))):
+            kids = list(parent.children)
+            kids[i] = node
+            node = ParseNode(parent.symbol, kids, parent.production)
+        return node
 
     def walk(self, path: Path = ()) -> Iterator[tuple[Path, "ParseNode"]]:
-        """(path, node) for every node, pre-order."""
-        yield path, self
-        for i, child in enumerate(self.children):
-            yield from child.walk(path + (i,))
+        """(path, node) for every node, pre-order (iterative: deep trees are fine)."""
+        stack: list[tuple[Path, ParseNode]] = [(path, self)]
+        while stack:
+            p, node = stack.pop()
+            yield p, node
+            kids = node.children
+            for i in range(len(kids) - 1, -1, -1):
+                stack.append((p + (i,), kids[i]))
+
+    def leaf_contexts(self) -> list[tuple[str, str | None]]:
+        """(terminal, parent nonterminal) per leaf in string order: the arguments of
+        ``Grammar.rules_for`` for each action."""
+        out: list[tuple[str, str | None]] = []
+        stack: list[tuple[ParseNode, str | None]] = [(self, None)]
+        while stack:
+            node, parent = stack.pop()
+            if node.production is None:
+                out.append((node.symbol, parent))
+            else:
+                stack.extend((c, node.symbol) for c in reversed(node.children))
+        return out
 
     def leaf_paths(self) -> list[Path]:
         return [p for p, n in self.walk() if n.production is None]
@@ -210,6 +230,25 @@ class Grammar:
         choices = ", ".join(f"{r} ({s})" for r, s in self.starts.items())
         raise GrammarError(f"unknown start '{start}'", where=self.source,
                            hint=f"use one of: {choices}")
+
+    def tree_from_list(self, data: list | str) -> ParseNode:
+        """Rebuild a tree from ``ParseNode.to_list()`` output (plan@1 ``parse_tree``),
+        resolving production indices; GrammarError if a node matches no production."""
+        from ..errors import GrammarError
+        if isinstance(data, str):
+            if not self.is_terminal(data):
+                raise GrammarError(f"'{data}' is not a terminal of grammar '{self.name}'",
+                                   where="parse_tree")
+            return ParseNode(data)
+        if not data or not isinstance(data[0], str):
+            raise GrammarError("a parse-tree node is [symbol, child, ...]", where="parse_tree")
+        symbol, kids = data[0], [self.tree_from_list(c) for c in data[1:]]
+        rhs = tuple(k.symbol for k in kids)
+        for i in self.by_lhs.get(symbol, ()):
+            if self.productions[i].rhs == rhs:
+                return ParseNode(symbol, kids, i)
+        raise GrammarError(f"no production {symbol} -> {' '.join(rhs) or 'ε'} in grammar "
+                           f"'{self.name}'", where="parse_tree")
 
     def rules_for(self, terminal: str, parent: str | None = None) -> list[SemanticRule]:
         """Semantic rules of ``terminal``: its global rules plus those attached to it inside

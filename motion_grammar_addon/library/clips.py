@@ -26,8 +26,9 @@ BALL_HAND_NAMES = {BALL_NONE: None, BALL_RIGHT: "right", BALL_LEFT: "left"}
 class Clip:
     """One labelled clip cut from a source take.
 
-    ``start``/``end`` are the inclusive frame range in the source BVH; ``events`` are frame
-    offsets from the clip start (``release``, ``catch``, ``contact``, ``pickup``, ``block``);
+    ``start``/``end`` are the inclusive frame range in the source BVH (at ``source_fps`` when
+    that is set, else at the library fps); ``events`` are library-frame offsets from the clip
+    start (``release``, ``catch``, ``contact``, ``pickup``, ``block``);
     ``offset``/``length`` locate its rows in the library's frame arrays.
     """
 
@@ -44,13 +45,16 @@ class Clip:
     length: int
     take: str | None = None
     person: int | None = None
+    label_source: str = "annotation"    # annotation | csv | prefix | auto
+    source_fps: float | None = None     # source BVH fps when it differs from the library's
 
     def to_json(self) -> dict:
         return {"clip_id": self.clip_id, "terminal": self.terminal, "label": self.label,
                 "source": self.source, "start": self.start, "end": self.end,
                 "events": dict(self.events), "partner": self.partner,
                 "ball_hand": self.ball_hand, "offset": self.offset, "length": self.length,
-                "take": self.take, "person": self.person}
+                "take": self.take, "person": self.person, "label_source": self.label_source,
+                "source_fps": self.source_fps}
 
     @classmethod
     def from_json(cls, data: dict) -> "Clip":
@@ -60,7 +64,9 @@ class Clip:
                    events={str(k): int(v) for k, v in data.get("events", {}).items()},
                    partner=data.get("partner"), ball_hand=data.get("ball_hand"),
                    offset=int(data["offset"]), length=int(data["length"]),
-                   take=data.get("take"), person=data.get("person"))
+                   take=data.get("take"), person=data.get("person"),
+                   label_source=str(data.get("label_source", "annotation")),
+                   source_fps=data.get("source_fps"))
 
 
 @dataclass
@@ -76,6 +82,10 @@ class ActionLibrary:
     per-frame joint rotation change (rotation vectors), ``boundary_root (C,2,5)`` root
     [height, vx, vy, vz, yaw rate] with velocities per frame in the heading frame, and
     ``transition_cost (C,C)`` (clip i's end -> clip j's start, Lee et al. 2002).
+    Interactions: ``partner_pose (C,3)`` is the partner clip's start [x, y, heading] in this
+    clip's start frame (NaN without partner) and ``partner_lag (C,)`` the partner's start
+    frame minus this clip's start frame: placing both by these reproduces the captured pass,
+    screen or block exactly (one take shares one court frame and clock).
     """
 
     skeleton: Skeleton
@@ -97,8 +107,15 @@ class ActionLibrary:
     missing_terminals: list[str] = field(default_factory=list)
     skipped: list[str] = field(default_factory=list)
     joint_weights: np.ndarray | None = None
+    partner_pose: np.ndarray | None = None
+    partner_lag: np.ndarray | None = None
 
     def __post_init__(self) -> None:
+        c = len(self.clips)
+        if self.partner_pose is None:
+            self.partner_pose = np.full((c, 3), np.nan, dtype=np.float32)
+        if self.partner_lag is None:
+            self.partner_lag = np.zeros(c, dtype=np.int32)
         self._by_id = {clip.clip_id: i for i, clip in enumerate(self.clips)}
         terminals = np.array([clip.terminal for clip in self.clips], dtype=object)
         self._terminal_index = {t: np.flatnonzero(terminals == t) for t in set(terminals)}

@@ -56,6 +56,9 @@ def compute_features(root_positions: np.ndarray, rotations: np.ndarray, headings
     offsets = np.asarray(offsets, dtype=np.int64)
     lengths = np.asarray(lengths, dtype=np.int64)
     n = root.shape[0]
+    if len(offsets) and (offsets[0] != 0 or np.any(offsets[1:] != np.cumsum(lengths)[:-1])
+                         or lengths.sum() != n):
+        raise ValueError("clips must cover the frame rows back to back, in order")
     clip_of_row = np.repeat(np.arange(len(offsets)), lengths)
     first = offsets[clip_of_row]
 

@@ -41,6 +41,7 @@ class Segment:
     take: str | None = None
     where: str = ""
     include: bool = True
+    label_source: str = "annotation"   # annotation | csv | prefix | auto
 
 
 @dataclass(frozen=True)
@@ -250,7 +251,7 @@ def read_labels_csv(path: Path, search_dirs: list[Path] | None = None) -> list[S
             if event is not None and not start <= event <= end:
                 raise LabelError(f"event_frame {event} outside [{start}, {end}]", where=where)
             segments.append(Segment(file=bvh, label=label, start=start, end=end,
-                                    event_frame=event, where=where))
+                                    event_frame=event, where=where, label_source="csv"))
     if header is None:
         raise LabelError("labels CSV is empty", where=str(path),
                          hint="first line must be: " + ",".join(CSV_COLUMNS))
@@ -276,5 +277,19 @@ def read_prefix_labels(folder: Path) -> tuple[list[Segment], list[str]]:
         if label is None:
             skipped.append(f"{bvh}: file name starts with no known label")
             continue
-        segments.append(Segment(file=bvh, label=label, start=0, end=None, where=str(bvh)))
+        segments.append(Segment(file=bvh, label=label, start=0, end=None, where=str(bvh),
+                                label_source="prefix"))
     return segments, skipped
+
+
+def read_transition_spans(path: Path) -> dict[str, tuple[int, int]]:
+    """Captured span per BVH file name of one SNU ``transition/*.lab`` (first..last frame)."""
+    spans: dict[str, tuple[int, int]] = {}
+    for block in parse_lab_blocks(Path(path)):
+        name = block.get("file").strip()
+        start, end = block.integer("startFrame"), block.integer("endFrame")
+        _check_span(start, end, block.where)
+        if name:
+            old = spans.get(name)
+            spans[name] = (start, end) if old is None else (min(old[0], start), max(old[1], end))
+    return spans

@@ -59,14 +59,22 @@ def save_library(library: ActionLibrary, path: Path) -> Path:
     }
     arrays = {name: np.asarray(getattr(library, name), dtype=np.float32) for name in _FLOAT_ARRAYS}
     arrays["ball_hands"] = np.asarray(library.ball_hands, dtype=np.int8)
+    arrays["partner_pose"] = np.asarray(library.partner_pose, dtype=np.float32)
+    arrays["partner_lag"] = np.asarray(library.partner_lag, dtype=np.int32)
     if library.joint_weights is not None:
         arrays["joint_weights"] = np.asarray(library.joint_weights, dtype=np.float32)
     arrays["header"] = np.frombuffer(json.dumps(header).encode("utf-8"), dtype=np.uint8)
-    path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp")
-    with tmp.open("wb") as handle:
-        np.savez_compressed(handle, **arrays)
-    tmp.replace(path)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with tmp.open("wb") as handle:
+            np.savez_compressed(handle, **arrays)
+        tmp.replace(path)
+    except OSError as exc:
+        if tmp.parent.is_dir():
+            tmp.unlink(missing_ok=True)
+        raise LibraryError(f"cannot write library file: {exc.strerror or exc}", where=str(path),
+                           hint="choose a writable --out path") from None
     log.info("saved %d clips (%d frames) to %s", library.num_clips, library.num_frames, path)
     return path
 
@@ -119,6 +127,8 @@ def load_library(path: Path | str) -> ActionLibrary:
                                hint="the file is damaged; rebuild it")
         arrays = {name: data[name] for name in _FLOAT_ARRAYS + ("ball_hands",)}
         weights = data["joint_weights"].astype(np.float64) if "joint_weights" in data.files else None
+        for optional in ("partner_pose", "partner_lag"):       # absent in early v1 files
+            arrays[optional] = data[optional] if optional in data.files else None
     try:
         skeleton = skeleton_from_json(header["skeleton"])
         clips = [Clip.from_json(c) for c in header["clips"]]

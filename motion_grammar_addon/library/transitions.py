@@ -14,9 +14,12 @@ import numpy as np
 
 from ..motion.skeleton import Skeleton
 
-VELOCITY_WEIGHT = 1.0        # nu of Lee et al.; velocities are per frame
-ROOT_HEIGHT_WEIGHT = 1.0     # per m^2 of pelvis height difference
-ROOT_VELOCITY_WEIGHT = 1.0   # per (m/frame)^2 of root velocity in the heading frame
+# Weights, chosen on the SNU data so that over all clip pairs the median pose term (about
+# 4.5 rad^2) stays the largest part: joint velocities (per frame at 30 fps) then add about a
+# third of it, and a 1 m/s root speed mismatch costs like a 0.5 rad error at one joint.
+VELOCITY_WEIGHT = 10.0       # nu of Lee et al.
+ROOT_HEIGHT_WEIGHT = 25.0    # per m^2 of pelvis height difference (10 cm -> 0.25)
+ROOT_VELOCITY_WEIGHT = 20.0  # per (m/frame)^2 of root velocity in the heading frame, times nu
 
 
 def lee_joint_weights(skeleton: Skeleton) -> np.ndarray:

@@ -1,9 +1,9 @@
 """BVH reader and writer.
 
 The HIERARCHY is small and parsed token by token (with line numbers for errors); the MOTION
-block is parsed in one vectorised pass: numpy counts the values on every line from the raw
-bytes and converts all numbers at once. Only when that fast path finds a problem does a slow
-per-line scan run, to name the exact line and token.
+block is parsed in one pass by numpy's C text parser, and the Euler -> quaternion conversion
+runs once per rotation order over all frames and joints. Only when that fast path finds a
+problem does a per-line Python scan run, to name the exact line, column and token.
 
 Values stay in file units and axes (see :mod:`.units` for metres and the Z-up court frame).
 """
@@ -20,23 +20,21 @@ import numpy as np
 
 from ..errors import BVHError
 from .motion import Motion
-from .rotations import euler_to_quat, quat_identity, quat_to_euler
+from .rotations import euler_components_to_quat, quat_to_euler
 from .skeleton import POSITION_CHANNELS, ROTATION_CHANNELS, Skeleton
 
 log = logging.getLogger(__name__)
 
 _CANONICAL_CHANNEL = {c.lower(): c for c in ROTATION_CHANNELS + POSITION_CHANNELS}
 _MOTION_RE = re.compile(rb"(?m)^[ \t]*MOTION[ \t]*\r?$")
-_WHITESPACE = np.zeros(256, dtype=bool)
-_WHITESPACE[[9, 10, 11, 12, 13, 32]] = True
-_NOT_WHITESPACE = ~_WHITESPACE
 _HINT_NUMBERS = "each MOTION line must hold exactly one number per channel"
 
 
 class _Tokens:
     """Whitespace tokens of the HIERARCHY with their 1-based line numbers."""
 
-    def __init__(self, text: str, source: str) -> None:
+    def __init__(self, text: str, source: str, motion_line: int | None = None) -> None:
+        self.motion_line = motion_line
         self.items: list[tuple[str, int]] = []
         for lineno, line in enumerate(text.splitlines(), start=1):
             for tok in line.split():
@@ -58,6 +56,10 @@ class _Tokens:
 
     def next(self, expected: str) -> tuple[str, int]:
         if self.pos >= len(self.items):
+            if self.motion_line is not None:
+                raise self.error(f"found 'MOTION' but the hierarchy is not finished, expected "
+                                 f"{expected}", self.motion_line,
+                                 hint="a '}' is missing or the hierarchy is cut short")
             raise self.error(f"unexpected end of HIERARCHY, expected {expected}",
                              hint="the file is truncated or a '}' is missing")
         item = self.items[self.pos]
@@ -183,18 +185,24 @@ def _parse_hierarchy(tokens: _Tokens) -> Skeleton:
             raise tokens.error(f"expected 'JOINT', 'End Site' or '}}', found {tok!r}", line)
     if tokens.peek() is not None:
         tok, line = tokens.next("MOTION")
+        if tok.upper() == "ROOT":
+            raise tokens.error("a second ROOT is not supported", line,
+                               hint="export one skeleton per BVH file")
         raise tokens.error(f"unexpected {tok!r} after the hierarchy, expected 'MOTION'", line)
     return Skeleton(names, np.array(parents), np.array(offsets).reshape(-1, 3), channels,
                     end_sites)
 
 
+_HEADER_PATTERNS = {"Frames": r"Frames", "Frame Time": r"Frame\s*Time"}
+
+
 def _header_value(line: bytes, label: str, source: str, lineno: int) -> str:
     text = line.decode("utf-8", errors="replace").strip()
-    match = re.fullmatch(rf"{label}\s*:?\s*(\S+)", text, flags=re.IGNORECASE)
+    match = re.fullmatch(rf"{_HEADER_PATTERNS[label]}\s*:?\s*(\S+)", text, flags=re.IGNORECASE)
     if not match:
         raise BVHError(f"expected '{label}: <value>', found {text!r}", where=f"{source}:{lineno}",
-                       hint=f"the MOTION line is followed by '{'Frames'}: N' and "
-                            f"'Frame Time: seconds'")
+                       hint="the MOTION line is followed by 'Frames: N' and "
+                            "'Frame Time: seconds'")
     return match.group(1)
 
 
@@ -204,85 +212,84 @@ def _snap_fps(frame_time: float) -> float:
     return float(nearest) if nearest > 0 and abs(fps - nearest) < 1e-3 * fps else fps
 
 
-def _slow_find_bad_value(data: bytes, first_line: int, source: str) -> BVHError:
-    """Failure path: the fast parser stopped early; name the offending token."""
+def _diagnose_motion_block(data: bytes, first_line: int, frames: int, channels: int,
+                           source: str, frames_line: int) -> BVHError:
+    """Failure path only: walk the MOTION lines in Python to name the first bad one."""
+    seen = 0
+    last = first_line
     for k, raw_line in enumerate(data.split(b"\n")):
-        for tok in raw_line.split():
+        tokens = raw_line.split()
+        if not tokens:
+            continue
+        lineno = first_line + k
+        last = lineno
+        if seen == frames:
+            return BVHError(f"more frame lines than 'Frames: {frames}' (line {frames_line}) "
+                            f"declares", where=f"{source}:{lineno}", hint="fix the Frames count")
+        for column, tok in enumerate(tokens, start=1):
             try:
-                float(tok)
+                value = float(tok)
             except ValueError:
                 shown = tok.decode("utf-8", errors="replace")
-                return BVHError(f"expected a number, found {shown!r}",
-                                where=f"{source}:{first_line + k}", hint=_HINT_NUMBERS)
-    return BVHError("MOTION block could not be parsed as numbers",
-                    where=f"{source}:{first_line}", hint=_HINT_NUMBERS)
+                return BVHError(f"expected a number in column {column}, found {shown!r}",
+                                where=f"{source}:{lineno}", hint=_HINT_NUMBERS)
+            if not np.isfinite(value):
+                shown = tok.decode("utf-8", errors="replace")
+                return BVHError(f"value {shown!r} in column {column} is not a finite number",
+                                where=f"{source}:{lineno}",
+                                hint="NaN or infinity in the capture; clean the take")
+        if len(tokens) != channels:
+            return BVHError(f"expected {channels} values (one per channel), found {len(tokens)}",
+                            where=f"{source}:{lineno}", hint=_HINT_NUMBERS)
+        seen += 1
+    if seen < frames:
+        return BVHError(f"truncated MOTION block: 'Frames: {frames}' (line {frames_line}) but "
+                        f"only {seen} frame lines", where=f"{source}:{last}",
+                        hint="the file was cut off; re-export it or fix the Frames count")
+    return BVHError("MOTION block could not be parsed", where=f"{source}:{first_line}",
+                    hint=_HINT_NUMBERS)
 
 
 def _parse_motion_block(data: bytes, first_line: int, frames: int, channels: int,
                         source: str, frames_line: int) -> np.ndarray:
-    """All MOTION values as ``(frames, channels)``; strict per-line value counts."""
-    buf = np.frombuffer(data, dtype=np.uint8)
-    if buf.size == 0:
-        line_counts = np.zeros(0, dtype=np.int64)
-    else:
-        nonspace = _NOT_WHITESPACE[buf]
-        starts = nonspace.copy()
-        starts[1:] &= ~nonspace[:-1]
-        newline = buf == 10
-        line_of_byte = np.cumsum(newline) - newline
-        n_lines = int(line_of_byte[-1]) + 1
-        line_counts = np.bincount(line_of_byte[starts], minlength=n_lines)
-    data_lines = np.flatnonzero(line_counts)           # 0-based line indices with values
-    if data_lines.size < frames:
-        last = first_line + (int(data_lines[-1]) if data_lines.size else 0)
-        raise BVHError(f"truncated MOTION block: 'Frames: {frames}' (line {frames_line}) but "
-                       f"only {data_lines.size} frame lines", where=f"{source}:{last}",
-                       hint="the file was cut off; re-export it or fix the Frames count")
-    if data_lines.size > frames:
-        extra = first_line + int(data_lines[frames])
-        raise BVHError(f"more frame lines than 'Frames: {frames}' (line {frames_line}) declares",
-                       where=f"{source}:{extra}", hint="fix the Frames count")
-    bad = np.flatnonzero(line_counts[data_lines] != channels)
-    if bad.size:
-        k = int(data_lines[bad[0]])
-        raise BVHError(f"expected {channels} values (one per channel), found "
-                       f"{int(line_counts[k])}", where=f"{source}:{first_line + k}",
-                       hint=_HINT_NUMBERS)
-    if frames == 0:
-        return np.zeros((0, channels))
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", DeprecationWarning)
-        try:
-            values = np.fromstring(data.decode("latin-1"), dtype=np.float64, sep=" ")
-        except ValueError:
-            values = np.zeros(0)
-    if values.size != frames * channels:
-        raise _slow_find_bad_value(data, first_line, source)
-    finite = np.isfinite(values)
-    if not finite.all():
-        idx = int(np.flatnonzero(~finite)[0])
-        frame, column = divmod(idx, channels)
-        raise BVHError(f"value {values[idx]!r} in column {column + 1} is not a finite number",
-                       where=f"{source}:{first_line + int(data_lines[frame])}",
-                       hint="NaN or infinity in the capture; clean the take")
-    return values.reshape(frames, channels)
+    """All MOTION values as ``(frames, channels)``.
+
+    Fast path: numpy's C text parser reads the whole block at once; the result is accepted
+    only if it has exactly ``frames`` rows of ``channels`` finite values (it already rejects
+    rows of unequal length). Anything else goes to :func:`_diagnose_motion_block`.
+    """
+    if frames == 0 or channels == 0:
+        values = np.zeros((frames, channels))
+        if data.strip() or (frames and not channels):
+            raise _diagnose_motion_block(data, first_line, frames, channels, source,
+                                         frames_line)
+        return values
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")          # loadtxt warns on an empty block
+            values = np.loadtxt(io.BytesIO(data), dtype=np.float64, comments=None, ndmin=2)
+    except ValueError:
+        values = None
+    if (values is None or values.shape != (frames, channels)
+            or not np.isfinite(values).all()):
+        raise _diagnose_motion_block(data, first_line, frames, channels, source, frames_line)
+    return values
 
 
 def _values_to_motion(skeleton: Skeleton, values: np.ndarray, fps: float, name: str) -> Motion:
     frames = values.shape[0]
     J = skeleton.num_joints
-    rotations = quat_identity((frames, J))
-    translations = np.broadcast_to(skeleton.offsets, (frames, J, 3)).copy()
+    rotations = np.empty((frames, J, 4))
+    columns = np.ascontiguousarray(values.T)                 # (channels, F): one row per channel
     column = 0
     by_order: dict[str, tuple[list[int], list[list[int]]]] = {}
-    moving_joints = False
+    position_columns: dict[int, list[tuple[int, int]]] = {}  # joint -> [(axis, column)]
+    unrotated = []
     for j, chans in enumerate(skeleton.channels):
         rot_cols = []
         for c in chans:
             if c in POSITION_CHANNELS:
-                translations[:, j, "XYZ".index(c[0])] = values[:, column]
-                if j > 0:
-                    moving_joints = True
+                position_columns.setdefault(j, []).append(("XYZ".index(c[0]), column))
             else:
                 rot_cols.append(column)
             column += 1
@@ -290,103 +297,121 @@ def _values_to_motion(skeleton: Skeleton, values: np.ndarray, fps: float, name: 
             joints, cols = by_order.setdefault(skeleton.rotation_order(j), ([], []))
             joints.append(j)
             cols.append(rot_cols)
+        else:
+            unrotated.append(j)
     for order, (joints, cols) in by_order.items():
-        angles = values[:, np.array(cols)]                  # (F, Jg, len(order))
-        rotations[:, joints] = euler_to_quat(angles, order)
-    root = translations[:, 0].copy() if J else np.zeros((frames, 3))
-    return Motion(skeleton, root, rotations, fps,
-                  translations if moving_joints else None, name=name)
+        angles = columns[np.array(cols).T]                   # (len(order), Jg, F)
+        quats = euler_components_to_quat(angles, order)      # (4, Jg, F)
+        rotations[:, joints] = quats.transpose(2, 1, 0)
+    if unrotated:
+        rotations[:, unrotated] = (1.0, 0.0, 0.0, 0.0)
+    root = np.empty((frames, 3))
+    root[:] = skeleton.offsets[0] if J else 0.0
+    for axis, col in position_columns.get(0, []):
+        root[:, axis] = columns[col]
+    translations = None
+    if any(j > 0 for j in position_columns):
+        translations = np.broadcast_to(skeleton.offsets, (frames, J, 3)).copy()
+        translations[:, 0] = root
+        for j, pairs in position_columns.items():
+            for axis, col in pairs:
+                translations[:, j, axis] = columns[col]
+    return Motion(skeleton, root, rotations, fps, translations, name=name)
+
+
+class _Header:
+    """The parsed HIERARCHY and MOTION header of a file, and where its frame lines start."""
+
+    def __init__(self, data: bytes, source: str) -> None:
+        match = _MOTION_RE.search(data)
+        header_end = match.start() if match else len(data)
+        try:
+            header_text = data[:header_end].decode("utf-8")
+        except UnicodeDecodeError:
+            header_text = data[:header_end].decode("latin-1")
+        if "\x00" in header_text[:4096]:
+            raise BVHError("not a BVH file: binary data", where=f"{source}:1",
+                           hint="a BVH file is text starting with HIERARCHY")
+        motion_line = data.count(b"\n", 0, match.start()) + 1 if match else None
+        tokens = _Tokens(header_text, source, motion_line)
+        self.skeleton = _parse_hierarchy(tokens)
+        if match is None or motion_line is None:
+            raise BVHError("missing 'MOTION' section after the hierarchy",
+                           where=f"{source}:{tokens.current_line()}", hint="the file is truncated")
+        # The rest of the MOTION line, then the 'Frames:' and 'Frame Time:' lines, then frames.
+        lines = data[match.end():].split(b"\n", 3)
+        if len(lines) < 3:
+            raise BVHError("truncated MOTION header, expected 'Frames:' and 'Frame Time:'",
+                           where=f"{source}:{motion_line}", hint="the file is truncated")
+        self.frames_line, time_line = motion_line + 1, motion_line + 2
+        frames_text = _header_value(lines[1], "Frames", source, self.frames_line)
+        try:
+            self.frames = int(frames_text)
+        except ValueError:
+            raise BVHError(f"expected an integer frame count, found {frames_text!r}",
+                           where=f"{source}:{self.frames_line}") from None
+        if self.frames < 0:
+            raise BVHError(f"negative frame count {self.frames}",
+                           where=f"{source}:{self.frames_line}")
+        time_text = _header_value(lines[2], "Frame Time", source, time_line)
+        try:
+            self.frame_time = float(time_text)
+        except ValueError:
+            raise BVHError(f"expected the frame time in seconds, found {time_text!r}",
+                           where=f"{source}:{time_line}") from None
+        if not (np.isfinite(self.frame_time) and self.frame_time > 0):
+            raise BVHError(f"frame time must be a positive number of seconds, found "
+                           f"{time_text!r}", where=f"{source}:{time_line}",
+                           hint="for 30 fps write 0.0333333")
+        self.body = lines[3] if len(lines) > 3 else b""
+        self.first_frame_line = time_line + 1
 
 
 def parse_bvh(data: bytes, source: str = "<bvh>") -> Motion:
     """Parse BVH file contents; ``source`` names the file in errors."""
-    match = _MOTION_RE.search(data)
-    header_end = match.start() if match else len(data)
+    header = _Header(data, source)
+    values = _parse_motion_block(header.body, header.first_frame_line, header.frames,
+                                 header.skeleton.num_channels, source, header.frames_line)
+    motion = _values_to_motion(header.skeleton, values, _snap_fps(header.frame_time),
+                               Path(source).stem)
+    log.debug("read %s: %d joints, %d frames at %g fps", source,
+              header.skeleton.num_joints, motion.num_frames, motion.fps)
+    return motion
+
+
+def _read_bytes(path: Path) -> bytes:
     try:
-        header_text = data[:header_end].decode("utf-8")
-    except UnicodeDecodeError:
-        header_text = data[:header_end].decode("latin-1")
-    if "\x00" in header_text[:4096]:
-        raise BVHError("not a BVH file: binary data", where=f"{source}:1",
-                       hint="a BVH file is text starting with HIERARCHY")
-    tokens = _Tokens(header_text, source)
-    skeleton = _parse_hierarchy(tokens)
-    if match is None:
-        raise BVHError("missing 'MOTION' section after the hierarchy",
-                       where=f"{source}:{tokens.last_line}", hint="the file is truncated")
-    motion_line = data.count(b"\n", 0, match.start()) + 1
-    rest = data[match.end():]
-    # The MOTION line's own newline, then 'Frames:' and 'Frame Time:' lines.
-    lines = rest.split(b"\n", 3)
-    if len(lines) < 3:
-        raise BVHError("truncated MOTION header, expected 'Frames:' and 'Frame Time:'",
-                       where=f"{source}:{motion_line}", hint="the file is truncated")
-    frames_line, time_line = motion_line + 1, motion_line + 2
-    frames_text = _header_value(lines[1], "Frames", source, frames_line)
-    try:
-        frames = int(frames_text)
-    except ValueError:
-        raise BVHError(f"expected an integer frame count, found {frames_text!r}",
-                       where=f"{source}:{frames_line}") from None
-    if frames < 0:
-        raise BVHError(f"negative frame count {frames}", where=f"{source}:{frames_line}")
-    time_text = _header_value(lines[2], r"Frame\s+Time", source, time_line)
-    try:
-        frame_time = float(time_text)
-    except ValueError:
-        raise BVHError(f"expected the frame time in seconds, found {time_text!r}",
-                       where=f"{source}:{time_line}") from None
-    if not (np.isfinite(frame_time) and frame_time > 0):
-        raise BVHError(f"frame time must be a positive number of seconds, found {time_text!r}",
-                       where=f"{source}:{time_line}", hint="for 30 fps write 0.0333333")
-    body = lines[3] if len(lines) > 3 else b""
-    values = _parse_motion_block(body, time_line + 1, frames, skeleton.num_channels, source,
-                                 frames_line)
-    return _values_to_motion(skeleton, values, _snap_fps(frame_time), Path(source).stem)
+        return path.read_bytes()
+    except OSError as exc:
+        raise BVHError(f"cannot read file: {exc.strerror or exc}", where=str(path),
+                       hint="check the path and its permissions") from None
 
 
 def read_bvh(path: str | Path) -> Motion:
     """Read a BVH file in its own units and axes. Raises :class:`BVHError` (``file:line``)."""
     path = Path(path)
-    try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise BVHError(f"cannot read file: {exc.strerror or exc}", where=str(path)) from None
-    return parse_bvh(data, str(path))
+    return parse_bvh(_read_bytes(path), str(path))
 
 
 def read_bvh_skeleton(path: str | Path) -> tuple[Skeleton, int, float]:
-    """Only the header: ``(skeleton, frames, frame_time)`` without parsing the MOTION block."""
+    """Only the header: ``(skeleton, frames, frame_time)``, without parsing the frames."""
     path = Path(path)
-    try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise BVHError(f"cannot read file: {exc.strerror or exc}", where=str(path)) from None
-    source = str(path)
-    match = _MOTION_RE.search(data)
-    header_text = data[: match.start() if match else len(data)].decode("latin-1")
-    skeleton = _parse_hierarchy(_Tokens(header_text, source))
-    if match is None:
-        raise BVHError("missing 'MOTION' section", where=f"{source}:{header_text.count(chr(10)) + 1}")
-    line = data.count(b"\n", 0, match.start()) + 1
-    lines = data[match.end():].split(b"\n", 3)
-    if len(lines) < 3:
-        raise BVHError("truncated MOTION header", where=f"{source}:{line}")
-    frames = int(_header_value(lines[1], "Frames", source, line + 1))
-    frame_time = float(_header_value(lines[2], r"Frame\s+Time", source, line + 2))
-    return skeleton, frames, frame_time
+    header = _Header(_read_bytes(path), str(path))
+    return header.skeleton, header.frames, header.frame_time
 
 
-def motion_to_values(motion: Motion) -> np.ndarray:
-    """``(F, channels)`` BVH channel values of a motion in the skeleton's channel layout."""
+def motion_to_values(motion: Motion, order: list[int] | None = None) -> np.ndarray:
+    """``(F, channels)`` BVH channel values in the skeleton's channel layout, joints in
+    ``order`` (default: index order)."""
     sk = motion.skeleton
     frames = motion.num_frames
     translations = motion.local_translations()
     out = np.zeros((frames, sk.num_channels))
     column = 0
-    for j, chans in enumerate(sk.channels):
-        order = sk.rotation_order(j)
-        angles = quat_to_euler(motion.rotations[:, j], order) if order else None
+    for j in (range(sk.num_joints) if order is None else order):
+        chans = sk.channels[j]
+        rot_order = sk.rotation_order(j)
+        angles = quat_to_euler(motion.rotations[:, j], rot_order) if rot_order else None
         r = 0
         for c in chans:
             if c in POSITION_CHANNELS:
@@ -398,11 +423,31 @@ def motion_to_values(motion: Motion) -> np.ndarray:
     return out
 
 
+def _depth_first_order(skeleton: Skeleton) -> list[int]:
+    """Joint indices in BVH (depth-first) order; equal to ``range(J)`` for skeletons read
+    from BVH, different when joints were added in another parent-before-child order."""
+    children: list[list[int]] = [[] for _ in range(skeleton.num_joints)]
+    for j in range(1, skeleton.num_joints):
+        children[int(skeleton.parents[j])].append(j)
+    order: list[int] = []
+    stack = [0] if skeleton.num_joints else []
+    while stack:
+        j = stack.pop()
+        order.append(j)
+        stack.extend(reversed(children[j]))
+    return order
+
+
 def format_bvh(motion: Motion, *, precision: int = 10) -> str:
-    """BVH text of a motion (LF line endings, tab indentation)."""
+    """BVH text of a motion (LF line endings, tab indentation).
+
+    Joints are written depth-first, as BVH requires; reading the text back gives the joints
+    in that order (the same order for any skeleton that came from a BVH file).
+    """
     sk = motion.skeleton
+    order = _depth_first_order(sk)
     lines = ["HIERARCHY"]
-    depth_of: list[int] = []
+    depth_of: dict[int, int] = {}
     open_stack: list[int] = []
 
     def fmt(v: np.ndarray) -> str:
@@ -417,13 +462,13 @@ def format_bvh(motion: Motion, *, precision: int = 10) -> str:
                               f"{ind}\t\tOFFSET {fmt(sk.end_sites[j])}", f"{ind}\t}}"])
             lines.append(f"{ind}}}")
 
-    for j, name in enumerate(sk.names):
+    for j in order:
         parent = int(sk.parents[j])
         close_until(parent)
         depth = 0 if parent < 0 else depth_of[parent] + 1
-        depth_of.append(depth)
+        depth_of[j] = depth
         ind = "\t" * depth
-        lines.append(f"{ind}{'ROOT' if parent < 0 else 'JOINT'} {name}")
+        lines.append(f"{ind}{'ROOT' if parent < 0 else 'JOINT'} {sk.names[j]}")
         lines.append(f"{ind}{{")
         lines.append(f"{ind}\tOFFSET {fmt(sk.offsets[j])}")
         lines.append(f"{ind}\tCHANNELS {len(sk.channels[j])}"
@@ -434,7 +479,7 @@ def format_bvh(motion: Motion, *, precision: int = 10) -> str:
     lines.append(f"Frames: {motion.num_frames}")
     lines.append(f"Frame Time: {1.0 / motion.fps:.10g}")
     body = io.StringIO()
-    values = motion_to_values(motion)
+    values = motion_to_values(motion, order)
     if values.size:
         np.savetxt(body, values, fmt=f"%.{precision}g", delimiter=" ")
     return "\n".join(lines) + "\n" + body.getvalue()
@@ -449,15 +494,15 @@ def has_converter_tpose(motion: Motion) -> bool:
     """True when frame 0 is a T-pose the converter prepended (as in every ``cmu_mb2`` file).
 
     Such a frame keeps frame 1's root position exactly and sets most joints to exactly zero
-    rotation, while frame 1 is a captured pose. The reader keeps all frames; callers that want
+    rotation (07_12 even follows it with an all-zero frame 1). The reader keeps all frames; callers that want
     only captured poses use :func:`drop_converter_tpose`.
     """
     if motion.num_frames < 2 or motion.skeleton.num_joints < 2:
         return False
-    identity = np.all(motion.rotations[:2, :, 1:] == 0.0, axis=-1)      # (2, J)
+    identity = np.all(motion.rotations[0, :, 1:] == 0.0, axis=-1)       # (J,)
     same_root = np.array_equal(motion.root_positions[0], motion.root_positions[1])
-    mostly_zero = identity[0].sum() >= 0.5 * motion.skeleton.num_joints
-    return bool(same_root and mostly_zero and identity[1].sum() < identity[0].sum())
+    mostly_zero = identity.sum() >= 0.5 * motion.skeleton.num_joints
+    return bool(same_root and mostly_zero)
 
 
 def drop_converter_tpose(motion: Motion) -> Motion:

@@ -7,6 +7,7 @@ from typing import overload, Literal
 import numpy as np
 
 from .motion import Motion
+from .skeleton import Skeleton
 from .rotations import quat_mul, quat_rotate
 
 
@@ -47,7 +48,7 @@ def end_site_positions(motion: Motion, positions: np.ndarray | None = None,
             for j, off in motion.skeleton.end_sites.items()}
 
 
-def rest_positions(skeleton) -> np.ndarray:
+def rest_positions(skeleton: Skeleton) -> np.ndarray:
     """Joint positions ``(J, 3)`` of the rest pose (all rotations identity, root at origin)."""
     pos = np.zeros((skeleton.num_joints, 3))
     for j in range(1, skeleton.num_joints):

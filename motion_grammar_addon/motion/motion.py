@@ -9,7 +9,7 @@ import numpy as np
 from .skeleton import Skeleton
 
 
-@dataclass
+@dataclass(eq=False)
 class Motion:
     """Sampled motion of a skeleton (thesis 2.1: pose = root position + joint orientations).
 

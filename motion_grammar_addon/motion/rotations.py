@@ -39,12 +39,12 @@ def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     b = np.asarray(b, dtype=np.float64)
     aw, ax, ay, az = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
     bw, bx, by, bz = b[..., 0], b[..., 1], b[..., 2], b[..., 3]
-    return np.stack([
-        aw * bw - ax * bx - ay * by - az * bz,
-        aw * bx + ax * bw + ay * bz - az * by,
-        aw * by - ax * bz + ay * bw + az * bx,
-        aw * bz + ax * by - ay * bx + az * bw,
-    ], axis=-1)
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = aw * bw - ax * bx - ay * by - az * bz
+    out[..., 1] = aw * bx + ax * bw + ay * bz - az * by
+    out[..., 2] = aw * by - ax * bz + ay * bw + az * bx
+    out[..., 3] = aw * bz + ax * by - ay * bx + az * bw
+    return out
 
 
 def quat_conj(q: np.ndarray) -> np.ndarray:
@@ -87,21 +87,49 @@ def euler_to_quat(angles_deg: np.ndarray, order: str, *, degrees: bool = True) -
     ``order`` may have one to three axes (a BVH joint may carry fewer than three rotation
     channels); the rotations are composed left to right as the channels are listed.
     """
-    axes = _check_order(order)
     angles = np.asarray(angles_deg, dtype=np.float64)
-    if angles.shape[-1] != len(axes):
-        raise ValueError(f"{angles.shape[-1]} angles given for rotation order {order!r}")
-    if degrees:
-        angles = np.deg2rad(angles)
-    half = 0.5 * angles
+    components = euler_components_to_quat(np.moveaxis(angles, -1, 0), order, degrees=degrees)
+    return np.ascontiguousarray(np.moveaxis(components, 0, -1))
+
+
+def euler_components_to_quat(angles: np.ndarray, order: str, *,
+                             degrees: bool = True) -> np.ndarray:
+    """Component-major form of :func:`euler_to_quat`: ``(len(order), ...) -> (4, ...)``.
+
+    Working on contiguous per-axis planes is what makes BVH reading fast; the reader gathers
+    each rotation order's columns straight into this layout.
+    """
+    axes = _check_order(order)
+    angles = np.asarray(angles, dtype=np.float64)
+    if angles.shape[0] != len(axes):
+        raise ValueError(f"{angles.shape[0]} angles given for rotation order {order!r}")
+    half = angles * (np.pi / 360.0 if degrees else 0.5)
     c, s = np.cos(half), np.sin(half)
+    if len(axes) == 3 and len(set(axes)) == 3:
+        return _tait_bryan_quat(c, s, axes)
     result = None
     for k, axis in enumerate(axes):
-        q = np.zeros(angles.shape[:-1] + (4,))
-        q[..., 0] = c[..., k]
-        q[..., 1 + axis] = s[..., k]
-        result = q if result is None else quat_mul(result, q)
+        q = np.zeros((4,) + angles.shape[1:])
+        q[0] = c[k]
+        q[1 + axis] = s[k]
+        result = q if result is None else np.moveaxis(
+            quat_mul(np.moveaxis(result, 0, -1), np.moveaxis(q, 0, -1)), -1, 0)
     return result
+
+
+def _tait_bryan_quat(c: np.ndarray, s: np.ndarray, axes: tuple[int, ...]) -> np.ndarray:
+    """Closed form of ``q_i(a) q_j(b) q_k(c)`` for distinct axes, component-major."""
+    i, j, k = axes
+    sigma = 1.0 if (j - i) % 3 == 1 else -1.0        # e_i x e_j = sigma e_k
+    c1, c2, c3 = c
+    s1, s2, s3 = s
+    c1c2, s1s2, s1c2, c1s2 = c1 * c2, s1 * s2, s1 * c2, c1 * s2
+    out = np.empty((4,) + c.shape[1:])
+    out[0] = c1c2 * c3 - sigma * s1s2 * s3
+    out[1 + i] = s1c2 * c3 + sigma * c1s2 * s3
+    out[1 + j] = c1s2 * c3 - sigma * s1c2 * s3
+    out[1 + k] = c1c2 * s3 + sigma * s1s2 * c3
+    return out
 
 
 def quat_to_matrix(q: np.ndarray) -> np.ndarray:

@@ -11,7 +11,7 @@ POSITION_CHANNELS = ("Xposition", "Yposition", "Zposition")
 VALID_CHANNELS = ROTATION_CHANNELS + POSITION_CHANNELS
 
 
-@dataclass
+@dataclass(eq=False)
 class Skeleton:
     """Joint tree with parents listed before children (index 0 is the root).
 
@@ -95,6 +95,22 @@ class Skeleton:
     def copy(self) -> "Skeleton":
         return Skeleton(list(self.names), self.parents.copy(), self.offsets.copy(),
                         list(self.channels), {k: v.copy() for k, v in self.end_sites.items()})
+
+    def __eq__(self, other: object) -> bool:
+        """Same joints, parents, channels, offsets and End Sites (exactly)."""
+        if not isinstance(other, Skeleton):
+            return NotImplemented
+        return self.matches(other, atol=0.0)
+
+    __hash__ = None  # type: ignore[assignment]
+
+    def matches(self, other: "Skeleton", atol: float = 1e-9) -> bool:
+        """Same structure and channels, offsets and End Sites equal within ``atol``."""
+        return (self.same_structure(other) and self.channels == other.channels
+                and np.allclose(self.offsets, other.offsets, rtol=0.0, atol=atol)
+                and self.end_sites.keys() == other.end_sites.keys()
+                and all(np.allclose(v, other.end_sites[k], rtol=0.0, atol=atol)
+                        for k, v in self.end_sites.items()))
 
     def same_structure(self, other: "Skeleton") -> bool:
         """True when both skeletons have the same joints and parents (offsets may differ)."""

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .fk import rest_positions
 from .motion import Motion
 from .rotations import quat_conj, quat_mul
 from .skeleton import Skeleton
@@ -36,23 +37,16 @@ def resolve_unit_scale(unit_scale: float | str) -> float:
 
 
 def guess_unit(skeleton: Skeleton) -> str:
-    """Best guess of the file unit from the leg length (hip to foot, about 0.8-1 m)."""
-    height = float(np.ptp(_rest_positions(skeleton)[:, 1])) if skeleton.num_joints else 0.0
-    # A standing person's rest pose spans roughly 1.4-2.0 m (SNU rest is not upright: use
-    # the largest bone-chain extent instead when the vertical span is tiny).
-    extent = max(height, float(np.ptp(_rest_positions(skeleton), axis=0).max()))
+    """Best guess of the file unit from the rest pose's largest extent (a person's span is
+    about 1.4-2 m; the SNU rest pose is not upright, so no axis is assumed)."""
+    if skeleton.num_joints < 2:
+        return "cm"
+    extent = float(np.ptp(rest_positions(skeleton), axis=0).max())
     for unit, lo, hi in (("m", 0.8, 3.0), ("cmu", 15.0, 50.0), ("inch", 50.0, 100.0),
                          ("cm", 100.0, 300.0), ("mm", 1000.0, 3000.0)):
         if lo <= extent <= hi:
             return unit
     return "cm"
-
-
-def _rest_positions(skeleton: Skeleton) -> np.ndarray:
-    pos = np.zeros((skeleton.num_joints, 3))
-    for j in range(1, skeleton.num_joints):
-        pos[j] = pos[skeleton.parents[j]] + skeleton.offsets[j]
-    return pos
 
 
 def _transform_skeleton(skeleton: Skeleton, matrix: np.ndarray, scale: float) -> Skeleton:

@@ -36,20 +36,13 @@ def _hands(skeleton) -> dict[str, tuple[int, np.ndarray]]:
 
 
 def _palm_positions(skeleton, motion: PlayerMotion) -> dict[str, np.ndarray]:
-    """World palm centres (F, 3) of both hands: hand joint plus half the hand bone."""
-    from ._quat import quat_mul, quat_to_matrix
-    positions = forward_positions(skeleton, motion.root_positions, motion.rotations)
-    parents = np.asarray(skeleton.parents)
+    """World palm centres (F, 3) of both hands (hand joint plus half the hand bone) and root."""
+    from ._quat import quat_to_matrix
+    positions, world = forward_positions(skeleton, motion.root_positions, motion.rotations,
+                                         with_rotations=True)
     out = {}
     for side, (j, palm) in _hands(skeleton).items():
-        # world rotation of the hand joint
-        chain = [j]
-        while parents[chain[-1]] >= 0:
-            chain.append(parents[chain[-1]])
-        world = motion.rotations[:, chain[-1]]
-        for k in reversed(chain[:-1]):
-            world = quat_mul(world, motion.rotations[:, k])
-        out[side] = positions[:, j] + np.einsum("fij,j->fi", quat_to_matrix(world), palm)
+        out[side] = positions[:, j] + np.einsum("fij,j->fi", quat_to_matrix(world[:, j]), palm)
     out["root"] = positions[:, 0]
     return out
 
@@ -62,15 +55,28 @@ def _active_instance(motion: PlayerMotion, frame_count: int) -> np.ndarray:
     return active
 
 
+def _frame_hands(library, motion: PlayerMotion) -> list[str | None]:
+    """Ball hand per scene frame: the capture's per-frame label, else the clip's majority."""
+    from ..library.clips import BALL_HAND_NAMES
+    active = _active_instance(motion, len(motion.source_rows))
+    clip_hand = [library.clips[i.clip_index].ball_hand for i in motion.instances]
+    per_frame = getattr(library, "ball_hands", None)
+    out = []
+    for f, row in enumerate(motion.source_rows):
+        hand = BALL_HAND_NAMES.get(int(per_frame[row])) if per_frame is not None else None
+        out.append(hand or clip_hand[active[f]])
+    return out
+
+
 def _hold_path(skeleton, library, motion: PlayerMotion, frame_count: int) -> np.ndarray:
     """Ball centre if this player held it all scene long (dribbling during dribble clips)."""
     palms = _palm_positions(skeleton, motion)
     active = _active_instance(motion, frame_count)
-    hands = [library.clips[i.clip_index].ball_hand for i in motion.instances]
+    hands = _frame_hands(library, motion)
     terminals = [i.terminal for i in motion.instances]
     out = np.empty((frame_count, 3))
     for f in range(frame_count):
-        hand = hands[active[f]]
+        hand = hands[f]
         if hand in ("left", "right"):
             p = palms[hand][f].copy()
             outward = p[:2] - palms["root"][f, :2]
@@ -91,7 +97,8 @@ def _hold_path(skeleton, library, motion: PlayerMotion, frame_count: int) -> np.
         g = f
         while g + 1 < frame_count and is_dribble[g + 1]:
             g += 1
-        hand = hands[active[f]] if hands[active[f]] in ("left", "right") else "right"
+        run = [h for h in hands[f:g + 1] if h in ("left", "right")]
+        hand = max(set(run), key=run.count) if run else "right"
         _bounce(out, palms[hand], f, g)
         f = g + 1
     return out
@@ -142,7 +149,33 @@ def _drop(start: np.ndarray, frames: int, fps: float) -> np.ndarray:
     return out
 
 
+PASS_SPEED = 8.0        # m/s, when the plan has no usable catch for a release
+MIN_FLIGHT = 4          # frames
+
+
+def _catch_frame(catches: list[dict], release: dict, fr: int, receiver: str | None,
+                 motions: dict, fps: float, p0: np.ndarray, held) -> tuple[int, str | None]:
+    """Catch frame and receiver of a pass released at ``fr``.
+
+    The receiver's first catch at or after the release; a catch the synthesiser put slightly
+    before it (an unsatisfied synchronisation) is moved to ``fr + MIN_FLIGHT`` so the ball still
+    flies; with no catch at all the flight time follows from the distance at ``PASS_SPEED``.
+    """
+    mine = [c for c in catches if receiver is None or c.get("player") == receiver]
+    after = [c for c in mine if int(c["frame"]) >= fr]
+    near = [c for c in mine if fr - 30 <= int(c["frame"]) < fr]
+    pick = after[0] if after else (near[-1] if near else None)
+    if pick is not None and pick.get("player") in motions:
+        return max(int(pick["frame"]), fr + MIN_FLIGHT), pick["player"]
+    if receiver in motions:
+        dist = float(np.linalg.norm(held(receiver)[fr][:2] - p0[:2]))
+        return fr + max(MIN_FLIGHT, int(round(fps * dist / PASS_SPEED))), receiver
+    return fr, None
+
+
 def _first_holder(plan: dict, events: list[dict]) -> str | None:
+    if plan.get("ball_holder"):
+        return plan["ball_holder"]
     for e in events:
         if e.get("type") in ("release", "shot"):
             return e.get("from", e.get("player"))
@@ -193,17 +226,15 @@ def ball_path(plan: dict, library, motions: dict[str, PlayerMotion] | None = Non
                 out[end:] = _drop(RIM, frame_count - end, fps)
             return out
         receiver = e.get("to")
-        catch = next((c for c in catches if int(c["frame"]) > fr and
-                      (receiver is None or c.get("player") == receiver)), None)
-        if catch is None or catch.get("player") not in motions:
+        fc, receiver = _catch_frame(catches, e, fr, receiver, motions, fps, p0, held)
+        if receiver is None:
             out[fr:] = held(holder)[fr:]
             return out
-        fc = min(int(catch["frame"]), frame_count - 1)
-        receiver = catch["player"]
+        fc = min(fc, frame_count - 1)
         p1 = held(receiver)[fc]
         dist = float(np.linalg.norm(p1[:2] - p0[:2]))
-        arc = _flight(p0, p1, fc - fr, 0.04 * dist)
-        out[fr:fc + 1] = arc
+        if fc > fr:
+            out[fr:fc + 1] = _flight(p0, p1, fc - fr, 0.04 * dist)
         holder, t = receiver, fc + 1
         if t >= frame_count:
             return out

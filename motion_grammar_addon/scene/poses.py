@@ -29,7 +29,7 @@ from .kinematics import forward_positions, heading_angles
 
 log = logging.getLogger(__name__)
 
-STITCH_FRAMES = 8  # Delta of the warp window, frames on each side of a seam
+STITCH_FRAMES = 10 # Delta of the warp window, frames on each side of a seam
 
 
 @dataclass
@@ -58,6 +58,7 @@ class PlayerMotion:
     instances: list[ClipInstance]
     target_root: np.ndarray | None        # (F, 3) plan root_path [x, y, heading rad]
     raw_positions: np.ndarray             # (F, J, 3) placed clips before stitching (for metrics)
+    source_rows: np.ndarray               # (F,) library frame row shown at each scene frame
     seams: list[int] = field(default_factory=list)  # first scene frame of every clip after the first
 
 
@@ -84,21 +85,23 @@ def _instances(player: dict, library, lookup: dict[str, int]) -> list[ClipInstan
     return out
 
 
-def _clip_samples(library, clip_index: int, frames: int) -> tuple[np.ndarray, np.ndarray]:
-    """The clip's root positions and rotations resampled to ``frames`` samples."""
+def _clip_samples(library, clip_index: int,
+                  frames: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The clip's root positions, rotations and nearest library rows, resampled to ``frames``."""
     clip = library.clips[clip_index]
     rows = slice(clip.offset, clip.offset + clip.length)
     root = np.asarray(library.root_positions[rows], dtype=np.float64)
     rot = np.asarray(library.rotations[rows], dtype=np.float64)
+    rot = rot / np.linalg.norm(rot, axis=-1, keepdims=True)
     if frames == clip.length:
-        return root, rot
+        return root, rot, np.arange(clip.offset, clip.offset + clip.length)
     u = np.linspace(0.0, clip.length - 1, frames)
     lo = np.floor(u).astype(int)
     hi = np.minimum(lo + 1, clip.length - 1)
     t = (u - lo)[:, None]
     root = root[lo] * (1 - t) + root[hi] * t
     rot = quat_nlerp(rot[lo], rot[hi], t[:, :, None])
-    return root, rot
+    return root, rot, clip.offset + np.rint(u).astype(int)
 
 
 def place_clip(skeleton, root: np.ndarray, rot: np.ndarray, x: float, y: float,
@@ -176,17 +179,19 @@ def player_motion(player: dict, library, frame_count: int,
     root = np.zeros((frame_count, 3))
     rot = np.zeros((frame_count, joints, 4))
     heading = np.zeros(frame_count)
+    source = np.zeros(frame_count, dtype=np.int64)
     filled = np.zeros(frame_count, dtype=bool)
     for inst in instances:
         n = inst.end - inst.start + 1
         if n <= 0:
             raise MotionGrammarError(f"clip {inst.clip_id} ends before it starts",
                                      where=f"plan player {pid} clip {inst.index}")
-        r, q = _clip_samples(library, inst.clip_index, n)
+        r, q, rows = _clip_samples(library, inst.clip_index, n)
         pr, pq, ph = place_clip(skeleton, r, q, inst.x, inst.y, inst.heading)
         frames = np.arange(inst.start, inst.end + 1)
         keep = (frames >= 0) & (frames < frame_count)
         root[frames[keep]], rot[frames[keep]], heading[frames[keep]] = pr[keep], pq[keep], ph[keep]
+        source[frames[keep]] = rows[keep]
         filled[frames[keep]] = True
     if not filled.any():
         raise MotionGrammarError("no clip lies inside the scene's frames",
@@ -196,7 +201,7 @@ def player_motion(player: dict, library, frame_count: int,
     idx = np.maximum.accumulate(idx)
     first = int(np.argmax(filled))
     idx[idx < 0] = first
-    root, rot, heading = root[idx], rot[idx], heading[idx]
+    root, rot, heading, source = root[idx], rot[idx], heading[idx], source[idx]
 
     target = None
     if player.get("root_path") is not None:
@@ -223,7 +228,7 @@ def player_motion(player: dict, library, frame_count: int,
     rot /= np.linalg.norm(rot, axis=-1, keepdims=True)
     return PlayerMotion(player=pid, team=player.get("team", "offense"), root_positions=root,
                         rotations=rot, instances=instances, target_root=target,
-                        raw_positions=raw_positions, seams=seams)
+                        raw_positions=raw_positions, source_rows=source, seams=seams)
 
 
 def player_motions(plan: dict, library, stitch: bool = True) -> dict[str, PlayerMotion]:

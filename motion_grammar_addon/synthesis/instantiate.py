@@ -28,10 +28,19 @@ class Instance:
     event_pose: np.ndarray   # (n,3) world pose at the event
     mid_frame: np.ndarray    # (n,)
     mid_pose: np.ndarray     # (n,3)
+    steer: np.ndarray | None = None   # (n,) heading offset of each placement (radians)
 
     @property
     def num_frames(self) -> int:
         return int(self.start[-1])
+
+    def context(self, k: int) -> np.ndarray:
+        """Placement of clip k before its own steering: what the clip choice at slot k may
+        depend on (it is the same whichever clip is at k)."""
+        p = self.place[k].copy()
+        if self.steer is not None and k < self.steer.shape[0]:
+            p[2] -= self.steer[k]
+        return p
 
     def pose_at(self, frames: np.ndarray) -> np.ndarray:
         """World [x, y, heading] at scene frames (held at the last frame after the end)."""
@@ -49,12 +58,17 @@ def _to_world(place: np.ndarray, local: np.ndarray) -> np.ndarray:
     return out
 
 
-def compose(start_pose: np.ndarray, advance: np.ndarray) -> np.ndarray:
-    """Placements (n+1, 3) from a start pose and per-clip local advances (n, 3)."""
+def compose(start_pose: np.ndarray, advance: np.ndarray,
+            steer: np.ndarray | None = None) -> np.ndarray:
+    """Placements (n+1, 3) from a start pose and per-clip local advances (n, 3); ``steer``
+    turns each clip's placement by that many radians (see :mod:`.steering`)."""
     n = advance.shape[0]
     place = np.empty((n + 1, 3))
     place[0] = start_pose
-    heading = start_pose[2] + np.concatenate(([0.0], np.cumsum(advance[:, 2])))
+    turn = advance[:, 2] if steer is None else advance[:, 2] + steer
+    heading = start_pose[2] + np.concatenate(([0.0], np.cumsum(turn)))
+    if steer is not None:
+        heading[:-1] += steer
     place[:, 2] = heading
     c, s = np.cos(heading[:-1]), np.sin(heading[:-1])
     dx = c * advance[:, 0] - s * advance[:, 1]
@@ -65,10 +79,17 @@ def compose(start_pose: np.ndarray, advance: np.ndarray) -> np.ndarray:
 
 
 def instantiate(features: LibraryFeatures, clips: np.ndarray, start_pose: np.ndarray,
-                with_path: bool = True) -> Instance:
-    """Place ``clips`` one after another from ``start_pose`` = (x, y, heading)."""
+                with_path: bool = True, steer_plan=None) -> Instance:
+    """Place ``clips`` one after another from ``start_pose`` = (x, y, heading), steered
+    toward the diagram's targets when a :class:`~.steering.SteerPlan` is given."""
     clips = np.asarray(clips, dtype=np.int64)
-    place = compose(np.asarray(start_pose, dtype=np.float64), features.advance[clips])
+    start_pose = np.asarray(start_pose, dtype=np.float64)
+    steer = None
+    if steer_plan is not None and clips.size:
+        from .steering import steer_offsets
+        steer = steer_offsets(steer_plan, start_pose, features.advance[clips],
+                              features.event_pose[clips])
+    place = compose(start_pose, features.advance[clips], steer)
     lengths = features.length[clips]
     start = np.concatenate(([0], np.cumsum(lengths))).astype(np.int64)
     ev_frame = start[:-1] + features.event[clips]
@@ -82,4 +103,4 @@ def instantiate(features: LibraryFeatures, clips: np.ndarray, start_pose: np.nda
     else:
         path = np.asarray(start_pose, dtype=np.float64)[None, :].copy()
     return Instance(clips=clips, start=start, place=place, path=path, event_frame=ev_frame,
-                    event_pose=ev_pose, mid_frame=mid_frame, mid_pose=mid_pose)
+                    event_pose=ev_pose, mid_frame=mid_frame, mid_pose=mid_pose, steer=steer)

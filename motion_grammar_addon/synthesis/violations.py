@@ -32,7 +32,7 @@ class Tolerances:
     collision: float = 0.45          # m: two roots closer than this collide
     collision_step: int = 2          # frames between collision samples
     contact_window: int = 30         # frames around screen/block events where contact is meant
-    order_frames: int = 10           # frames a precedence link may run backward
+    order_frames: int = 15           # frames a step/precedence link may run backward
 
     def to_dict(self) -> dict:
         return asdict(self)

@@ -28,7 +28,7 @@ class Weights:
     c_dist: float = 0.5           # metres outside a distance band (shot, guard, feint)
     c_line: float = 1.5           # metres off the opponent-rim line (defenders)
     c_order: float = 8.0          # frames a step/precedence link runs backward
-    c_cover: float = 90.0         # frames a player stops before the play ends
+    c_cover: float = 20.0         # frames a player stops before the play ends
     c_extra: float = 0.25         # per action the diagram does not ask for (extra pass, shot)
     barrier: float = 4.0          # extra nats per tolerance unit beyond a rule's tolerance
 

@@ -6,9 +6,12 @@ screened defender), unless both carry different ``step`` numbers; every element 
 comes after every element of step k-1. These links form a precedence graph; a cycle is a link
 running backward in time and makes the diagram infeasible.
 
-The ball is then traced along that order: the first passer or shooter holds it at the start;
-each pass hands it to the receiver; a shot ends it. Any pass or shot by a player who does not
-hold the ball at that moment needs a second ball and is infeasible.
+The ball is then traced along that order. The initial holder is found by tracing backward
+from the last pass or shot (who passed to its actor before, and who passed to that one ...)
+to a passer or shooter who receives no earlier pass. Each pass hands the ball to the
+receiver; a shot ends it. Any pass or shot by a player who does not hold the ball at that
+moment needs a second ball and is infeasible; when that player catches a pass later, the
+report says it acts before the catch.
 """
 
 from __future__ import annotations
@@ -153,16 +156,36 @@ def time_order(diagram: Diagram) -> TimeOrder:
                      sequences=sequences, problems=())
 
 
+def _initial_holder(elements, events: list[int]) -> str | None:
+    """Trace back from the last pass or shot: who gave the ball to its actor, and so on,
+    until a player who receives no earlier pass; that player holds the ball at the start."""
+    if not events:
+        return None
+    k = len(events) - 1
+    actor = elements[events[k]].player
+    while True:
+        j = next((j for j in range(k - 1, -1, -1) if elements[events[j]].type == "pass"
+                  and elements[events[j]].to == actor), None)
+        if j is None:
+            return actor
+        k, actor = j, elements[events[j]].player
+
+
 def ball_flow(diagram: Diagram, order: TimeOrder) -> BallFlow:
     """Trace the ball along the time order; report every moment that needs two balls."""
     elements = diagram.elements
-    events = [i for i in order.order if elements[i].type in ("pass", "shoot")]
+    teams = {p.id: p.team for p in diagram.players}
+    # Defenders never have the ball: their passes and shots are left to the grammar check
+    # (S_D produces neither), so they do not distort who holds it.
+    events = [i for i in order.order if elements[i].type in ("pass", "shoot")
+              and teams.get(elements[i].player) != "defense"]
     problems: list[str] = []
-    holder: str | None = elements[events[0]].player if events else None
+    holder = _initial_holder(elements, events)
     current = holder
     got_it: int | None = None                     # element where ``current`` got the ball
     dead_after: int | None = None                 # a shot ended the ball here
     holder_after: dict[int, str | None] = {}
+    after_shot: dict[int, list[int]] = {}         # shot -> ball actions that follow it
     for k, i in enumerate(events):
         e = elements[i]
         actor = e.player
@@ -171,27 +194,32 @@ def ball_flow(diagram: Diagram, order: TimeOrder) -> BallFlow:
             later_catch = next((j for j in events[k + 1:] if elements[j].type == "pass"
                                 and elements[j].to == actor), None)
             if current is None and dead_after is not None:
-                problems.append(
-                    f"{e.label()}: {actor} {verb} after the shot in "
-                    f"{elements[dead_after].label()}, but a shot ends the ball; two players "
-                    f"would need a ball. Fix: remove one of them or put the shot last")
-            elif later_catch is not None:
-                problems.append(
-                    f"{e.label()}: {actor} {verb} before catching the pass of "
-                    f"{elements[later_catch].label()}, while {current} holds the ball. Fix: "
-                    f"list (or step) the pass to {actor} before this {e.type}")
+                after_shot.setdefault(dead_after, []).append(i)
             else:
                 since = (f" since {elements[got_it].label()}" if got_it is not None
                          else " from the start")
-                problems.append(
-                    f"{e.label()}: {actor} {verb} while {current} holds the ball{since}; that "
-                    f"needs two ball holders. Fix: add a pass from {current} to {actor} "
-                    f"before it, or remove it")
+                if later_catch is not None:
+                    what = (f"{actor} {verb} before catching the pass of "
+                            f"{elements[later_catch].label()}, while {current} holds the ball"
+                            f"{since}")
+                    fix = f"Fix: list (or step) the pass to {actor} before this {e.type}"
+                else:
+                    what = f"{actor} {verb} while {current} holds the ball{since}"
+                    fix = f"Fix: add a pass from {current} to {actor} before it, or remove it"
+                problems.append(f"{e.label()}: {what}; that needs two ball holders. {fix}")
+            holder_after[i] = current             # trace on without it: one report per cause
+            continue
         if e.type == "pass":
             current, got_it, dead_after = e.to, i, None
         else:
             current, got_it, dead_after = None, None, i
         holder_after[i] = current
+    for shot, users in after_shot.items():
+        problems.append(
+            f"{elements[shot].label()} ends the ball, but "
+            f"{', '.join(elements[j].label() for j in users)} still "
+            f"{'uses' if len(users) == 1 else 'use'} it; that needs a second ball holder. "
+            f"Fix: make the shot the last ball action, or remove it")
     holding: dict[tuple[str, int], bool] = {}
     for pid, seq in order.sequences.items():
         has = pid == holder

@@ -389,7 +389,9 @@ def _object_and_targets(verb: Any, sent: Any, state: _State, s_index: int, known
         mention = _character_of(child, state, s_index, known, role="object", exclude=exclude)
         if mention is not None and not mention.is_group:
             obj = obj or mention.name
-    preps = [c for c in verb.children if c.dep_ in {"prep", "agent"}]
+    preps = [t for t in sent if t.dep_ in {"prep", "agent"}
+             and (t.head.i in action_ids or t.head.i < verb.i < t.i)
+             and _nearest_action(t, action_ids) == verb.i]
     preps += [g for c in verb.children if c.dep_ == "prt" for g in c.children
               if g.dep_ == "prep"]
     if lemma != _lemma(verb):   # "sets a screen on D2": the noun carries the prepositions
@@ -420,6 +422,14 @@ def _object_and_targets(verb: Any, sent: Any, state: _State, s_index: int, known
                     targets.append(Target(prep.lemma_.lower(), name))
                     state.objects.append(name)
     return obj, targets, temporal
+
+
+def _nearest_action(token: Any, action_ids: set[int]) -> int:
+    """The action a preposition belongs to: the nearest action before it in the text. The
+    small parser often hangs "from the wing" on the first of two verbs ("catches ... and
+    shoots from the wing")."""
+    before = [i for i in action_ids if i < token.i]
+    return max(before) if before else token.head.i
 
 
 def _noun_phrase(token: Any) -> str:

@@ -1,0 +1,135 @@
+# Motion Grammar: set-up, tests, demo and packaging.
+#
+#   make test    engine suite + Blender suite on bpy 4.5 and bpy 5.0 (each under `timeout`)
+#   make demo    sample library -> .blend -> preview PNG (then the play video, see demo-play)
+#   make build   extension zip with Blender's own builder (dist/)
+#
+# Set-up is implicit and idempotent: the venvs are created from requirements/ when missing
+# (a stamp per venv makes it instant when already done) and Debian's X/EGL/Mesa run-time
+# libraries are installed only when dpkg says one is missing. Nothing is downloaded by the
+# tests or the demo themselves.
+
+SHELL := /bin/bash
+.SHELLFLAGS := -eu -o pipefail -c
+.DEFAULT_GOAL := help
+
+REPO        := $(abspath $(dir $(lastword $(MAKEFILE_LIST))))
+PYTHON_SYS  ?= python3
+VENV45      := $(REPO)/.venv
+VENV50      := $(REPO)/.venv-blender5
+PY45        := $(VENV45)/bin/python
+PY50        := $(VENV50)/bin/python
+STAMP45     := $(VENV45)/.mg-requirements.stamp
+STAMP50     := $(VENV50)/.mg-requirements.stamp
+SCRATCH     := $(REPO)/.scratch/make
+OUT         := $(REPO)/out
+DIST        := $(REPO)/dist
+EXT_BUILDER  = $(VENV45)/lib/python3.11/site-packages/bpy/4.5/scripts/addons_core/bl_pkg/cli/blender_ext.py
+
+# Per-part time limits (seconds). CI allows 90 minutes in total, set-up included.
+TIMEOUT_ENGINE  ?= 1500
+TIMEOUT_BLENDER ?= 1200
+TIMEOUT_DEMO    ?= 900
+PYTEST_ARGS     ?= -q
+
+DEB_PACKAGES := libx11-6 libxrender1 libxfixes3 libxi6 libxkbcommon0 \
+                libegl1 libegl-mesa0 libgl1-mesa-dri libgbm1
+
+# Blender writes user config, caches and temp dirs: keep all of it in .scratch/<tag>.
+define isolated
+HOME=$(SCRATCH)/$(1)/home TMPDIR=$(SCRATCH)/$(1)/tmp XDG_CACHE_HOME=$(SCRATCH)/$(1)/home/.cache \
+BLENDER_USER_RESOURCES=$(SCRATCH)/$(1)/blender_user MG_BLENDER_SCRATCH=$(SCRATCH)/$(1)
+endef
+
+.PHONY: help setup system-deps venvs test test-engine test-blender45 test-blender50 \
+        demo demo-library demo-play build validate bench clean-scratch
+
+help:
+	@echo "make test | make demo | make build | make validate | make bench"
+
+# ---------------------------------------------------------------- set-up
+system-deps:
+	@missing=""; \
+	for p in $(DEB_PACKAGES); do \
+	  dpkg-query -W -f='$${Status}' "$$p" 2>/dev/null | grep -q "install ok installed" || missing="$$missing $$p"; \
+	done; \
+	if [ -n "$$missing" ]; then \
+	  echo "installing Debian packages:$$missing"; \
+	  SUDO=""; [ "$$(id -u)" = 0 ] || SUDO="sudo"; \
+	  $$SUDO apt-get update && $$SUDO env DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends $$missing; \
+	fi
+
+$(STAMP45): requirements/blender45.txt
+	@test -x $(PY45) || $(PYTHON_SYS) -m venv $(VENV45)
+	$(PY45) -m pip install --disable-pip-version-check -q -r requirements/blender45.txt
+	@touch $@
+
+$(STAMP50): requirements/blender50.txt
+	@test -x $(PY50) || $(PYTHON_SYS) -m venv $(VENV50)
+	$(PY50) -m pip install --disable-pip-version-check -q -r requirements/blender50.txt
+	@touch $@
+
+venvs: $(STAMP45) $(STAMP50)
+
+setup: system-deps venvs
+
+$(SCRATCH)/%/.dirs:
+	@mkdir -p $(SCRATCH)/$*/home/.cache $(SCRATCH)/$*/tmp $(SCRATCH)/$*/blender_user
+	@touch $@
+
+# ---------------------------------------------------------------- tests
+# Every part runs even if an earlier one failed; the target fails if any part failed.
+test: setup $(SCRATCH)/engine/.dirs $(SCRATCH)/b45/.dirs $(SCRATCH)/b50/.dirs
+	@status=0; \
+	$(MAKE) --no-print-directory test-engine    || status=1; \
+	$(MAKE) --no-print-directory test-blender45 || status=1; \
+	$(MAKE) --no-print-directory test-blender50 || status=1; \
+	if [ $$status -ne 0 ]; then echo "make test: FAILED (see above)"; else echo "make test: all parts passed"; fi; \
+	exit $$status
+
+test-engine: $(STAMP45) $(SCRATCH)/engine/.dirs
+	@echo "== engine suite (tests/engine, .venv)"
+	cd $(REPO) && $(call isolated,engine) timeout -k 30 $(TIMEOUT_ENGINE) \
+	  $(PY45) -m pytest $(PYTEST_ARGS) -p no:cacheprovider tests/engine
+
+test-blender45: $(STAMP45) $(SCRATCH)/b45/.dirs
+	@echo "== Blender suite on bpy 4.5 (tests/blender, .venv)"
+	cd $(REPO) && $(call isolated,b45) timeout -k 30 $(TIMEOUT_BLENDER) \
+	  $(PY45) -m pytest $(PYTEST_ARGS) -p no:cacheprovider tests/blender
+
+test-blender50: $(STAMP50) $(SCRATCH)/b50/.dirs
+	@echo "== Blender suite on bpy 5.0 (tests/blender, .venv-blender5)"
+	cd $(REPO) && $(call isolated,b50) timeout -k 30 $(TIMEOUT_BLENDER) \
+	  $(PY50) -m pytest $(PYTEST_ARGS) -p no:cacheprovider tests/blender
+
+# ---------------------------------------------------------------- demo
+# demo = the library preview now; demo-play is the hook for the play video (helper H:
+# batch_render.py renders a synthesised play to out/demo/play.mp4). Add its recipe there.
+demo: setup demo-library demo-play
+
+demo-library: $(STAMP45) $(SCRATCH)/demo/.dirs
+	@mkdir -p $(OUT)/demo
+	cd $(REPO) && $(call isolated,demo) timeout -k 30 $(TIMEOUT_DEMO) \
+	  $(PY45) sample_blends/demo_library.py --out $(OUT)/demo
+	@echo "demo: $(OUT)/demo/library.blend and $(OUT)/demo/library_preview.png"
+
+demo-play: demo-library
+	@if [ -f $(REPO)/batch_render.py ] && [ -n "$(DEMO_PLAY_ARGS)" ]; then \
+	  cd $(REPO) && $(call isolated,demo) timeout -k 30 $(TIMEOUT_DEMO) \
+	    $(PY45) batch_render.py $(DEMO_PLAY_ARGS); \
+	else echo "demo-play: not wired yet (set DEMO_PLAY_ARGS for batch_render.py)"; fi
+
+# ---------------------------------------------------------------- packaging
+validate: $(STAMP45)
+	$(PY45) $(EXT_BUILDER) validate $(REPO)
+
+build: validate
+	@mkdir -p $(DIST)
+	$(PY45) $(EXT_BUILDER) build --source-dir $(REPO) --output-dir $(DIST)
+
+# ---------------------------------------------------------------- benchmarks
+bench: $(STAMP45) $(SCRATCH)/bench/.dirs
+	cd $(REPO) && $(call isolated,bench) timeout -k 30 900 nice $(PY45) bench/bench_import.py
+
+clean-scratch:
+	rm -rf $(SCRATCH)

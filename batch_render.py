@@ -1,0 +1,233 @@
+"""Headless batch rendering of tactics diagrams: synthesise, build the scene, write the files.
+
+    blender -b [file.blend] --python batch_render.py -- --diagram PATH... --library LIB --out DIR
+        [--engine workbench|eevee|cycles] [--resolution WxH] [--samples N] [--seed N] [--frames]
+    python batch_render.py [--blend FILE.blend] --diagram PATH... --library LIB --out DIR ...
+                                                                            (bpy module)
+
+For every diagram ``NAME.json`` this writes ``NAME.plan.json``, ``NAME.blend`` and ``NAME.mp4``
+(and with ``--frames`` PNG frames in ``NAME_frames/``) into DIR and prints a summary row. With
+no ``--diagram`` the play sketched on the Tactics board of the opened .blend is rendered
+(``--plan`` renders existing plans without synthesising). A failing diagram is reported and
+the others still run. Exit code: 0 all succeeded, 1 some input failed, 2 bad command line.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import importlib.util
+import json
+import logging
+import sys
+import time
+import traceback
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parent
+PACKAGE = "motion_grammar"        # the repository imported as a package under this name
+log = logging.getLogger("motion_grammar.batch_render")
+
+
+def _script_args(argv: list[str]) -> list[str]:
+    """Arguments meant for this script: after ``--`` under Blender, all of them under python."""
+    if "--" in argv:
+        return argv[argv.index("--") + 1:]
+    return argv[1:]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="batch_render.py", description=__doc__.split("\n\n")[0])
+    p.add_argument("--diagram", nargs="+", default=[], metavar="PATH",
+                   help="diagram@1 JSON files (default: the Tactics sketch of the open .blend)")
+    p.add_argument("--blend", default=None, metavar="FILE",
+                   help="open this .blend first (what `blender -b FILE` does; for python runs)")
+    p.add_argument("--plan", nargs="+", default=[], metavar="PATH",
+                   help="render existing plan@1 files instead of synthesising")
+    p.add_argument("--library", default=None, metavar="LIB",
+                   help="action library .mglib (default: the shipped sample library)")
+    p.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    p.add_argument("--engine", default="workbench", choices=("workbench", "eevee", "cycles"))
+    p.add_argument("--resolution", default="640x360", metavar="WxH")
+    p.add_argument("--samples", type=int, default=None, metavar="N",
+                   help="render samples (default 16 for Cycles/EEVEE, FXAA for Workbench)")
+    p.add_argument("--seed", type=int, default=0, metavar="N")
+    p.add_argument("--time-limit", type=float, default=10.0, metavar="S",
+                   help="synthesis time limit per diagram, seconds")
+    p.add_argument("--chains", type=int, default=4, metavar="K", help="tempering chains")
+    p.add_argument("--grammar", default="basketball", help="grammar file or shipped name")
+    p.add_argument("--frames", action="store_true", help="also write PNG frames")
+    p.add_argument("--frame-step", type=int, default=1, metavar="N",
+                   help="render every Nth frame (quick previews)")
+    p.add_argument("--no-video", action="store_true", help="skip the MP4")
+    p.add_argument("-v", "--verbose", action="store_true")
+    return p
+
+
+def load_package():
+    """Import the extension from this file's folder (works under blender and python)."""
+    if PACKAGE in sys.modules:
+        return sys.modules[PACKAGE]
+    spec = importlib.util.spec_from_file_location(
+        PACKAGE, REPO / "__init__.py", submodule_search_locations=[str(REPO)])
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[PACKAGE] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+def _sub(name: str):
+    return importlib.import_module(f"{PACKAGE}.{name}")
+
+
+def _reset_scene(bpy, start_file: str | None) -> None:
+    """Each job starts from the opened .blend (or an empty scene), never from the last job."""
+    if start_file:
+        bpy.ops.wm.open_mainfile(filepath=start_file)
+    else:
+        bpy.ops.wm.read_homefile(use_empty=True)
+
+
+def synthesise(diagram, library, args):
+    """Run F's synthesiser synchronously (the same job the operator runs in background mode)."""
+    job_mod = _sub("blender_io.synthesis_job")
+    job = job_mod.SynthesisJob(job_mod.JobInputs(
+        diagram=diagram, library=library, grammar=args.grammar, seed=args.seed,
+        time_limit=args.time_limit, chains=args.chains)).start()
+    state = job.wait()
+    if state == "failed":
+        raise job.error
+    return job.result
+
+
+def run_one(bpy, name: str, source: Path | None, library, args, start_file: str | None,
+            plan: dict | None = None) -> dict:
+    """One diagram (or sketch, or plan) -> NAME.plan.json, NAME.blend, NAME.mp4."""
+    out = Path(args.out)
+    row = {"name": name, "ok": False, "feasible": None, "frames": 0, "seconds": 0.0,
+           "synth_s": 0.0, "render_s": 0.0, "message": ""}
+    t0 = time.perf_counter()
+    _reset_scene(bpy, start_file)
+    scene = bpy.context.scene
+    if plan is None:
+        if source is not None:
+            diagram = _sub("motion_grammar_addon.tactics").load_diagram(source)
+        else:
+            read = _sub("blender_io.grease_pencil").read_diagram(scene=scene, grammar=args.grammar)
+            if not read.ok:
+                raise _sub("motion_grammar_addon.errors").DiagramError(
+                    "the Tactics sketch cannot be read",
+                    where=start_file or "open scene",
+                    problems=[p.message for p in read.problems],
+                    hint="; ".join(p.message for p in read.problems))
+            diagram = read.diagram
+        t = time.perf_counter()
+        result = synthesise(diagram, library, args)
+        row["synth_s"] = time.perf_counter() - t
+        plan = result.plan
+        row["feasible"] = bool(result.feasible)
+    plan_path = out / f"{name}.plan.json"
+    plan_path.write_text(json.dumps(plan, indent=1))
+    play = _sub("blender_io.play").build_play(plan, library, scene)
+    render = _sub("blender_io.render")
+    render.configure(scene, render.RenderOptions(
+        engine=args.engine, resolution=render.parse_resolution(args.resolution),
+        samples=args.samples, frame_step=args.frame_step))
+    blend = out / f"{name}.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(blend), copy=True)
+    t = time.perf_counter()
+    if not args.no_video:
+        render.render_video(scene, out / f"{name}.mp4")
+    if args.frames:
+        render.render_frames(scene, out / f"{name}_frames", name)
+    row["render_s"] = time.perf_counter() - t
+    row.update(ok=True, frames=play.frame_end - play.frame_start + 1,
+               seconds=time.perf_counter() - t0, message="ok")
+    return row
+
+
+def _print_rows(rows: list[dict]) -> None:
+    header = f"{'play':<24} {'status':<7} {'feasible':<8} {'frames':>6} {'synth s':>8} {'render s':>9}  message"
+    print(header)
+    for r in rows:
+        feas = "-" if r["feasible"] is None else ("yes" if r["feasible"] else "no")
+        print(f"{r['name']:<24} {'ok' if r['ok'] else 'FAILED':<7} {feas:<8} {r['frames']:>6} "
+              f"{r['synth_s']:>8.2f} {r['render_s']:>9.2f}  {r['message']}")
+    sys.stdout.flush()
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv if argv is None else argv
+    parser = build_parser()
+    try:
+        args = parser.parse_args(_script_args(argv))
+        _ = tuple(int(v) for v in args.resolution.lower().split("x"))
+        if len(_) != 2:
+            raise ValueError
+    except SystemExit as exc:
+        return 2 if exc.code else 0
+    except ValueError:
+        print(f"batch_render.py: error: --resolution {args.resolution!r} must look like 640x360",
+              file=sys.stderr)
+        return 2
+    logging.basicConfig(level=logging.DEBUG if args.verbose else logging.INFO, stream=sys.stderr,
+                        format="%(levelname)s %(name)s: %(message)s")
+    import bpy
+    load_package()
+    if args.blend:
+        if not Path(args.blend).is_file():
+            print(f"batch_render.py: error: --blend {args.blend}: no such file", file=sys.stderr)
+            return 2
+        bpy.ops.wm.open_mainfile(filepath=str(Path(args.blend).resolve()))
+    errors = _sub("motion_grammar_addon.errors")
+    lib_mod = _sub("motion_grammar_addon.library")
+    start_file = bpy.data.filepath or None
+    Path(args.out).mkdir(parents=True, exist_ok=True)
+    try:
+        library = lib_mod.load_library(args.library or lib_mod.default_library_path())
+    except errors.MotionGrammarError as exc:
+        print(f"batch_render.py: {exc}", file=sys.stderr)
+        return 1
+    jobs: list[tuple[str, Path | None, dict | None]] = []
+    for d in args.diagram:
+        jobs.append((Path(d).stem, Path(d), None))
+    for p in args.plan:
+        path = Path(p)
+        try:
+            jobs.append((path.name.removesuffix(".json").removesuffix(".plan"), path,
+                         json.loads(path.read_text())))
+        except (OSError, json.JSONDecodeError) as exc:
+            jobs.append((path.stem, path, {"__error__": f"{path}: cannot read plan: {exc}"}))
+    if not jobs:
+        if start_file is None:
+            print("batch_render.py: error: give --diagram PATH... (or open a .blend with a "
+                  "Tactics sketch: blender -b FILE.blend --python batch_render.py -- ...)",
+                  file=sys.stderr)
+            return 2
+        jobs.append((Path(start_file).stem, None, None))
+    rows = []
+    for name, source, plan in jobs:
+        try:
+            if plan is not None and "__error__" in plan:
+                raise errors.MotionGrammarError(plan["__error__"])
+            rows.append(run_one(bpy, name, source if plan is None else None, library, args,
+                                start_file, plan))
+        except errors.MotionGrammarError as exc:
+            detail = "; ".join(getattr(exc, "problems", []) or []) or str(exc)
+            print(f"batch_render.py: {name}: {exc}", file=sys.stderr)
+            rows.append({"name": name, "ok": False, "feasible": None, "frames": 0,
+                         "synth_s": 0.0, "render_s": 0.0, "seconds": 0.0, "message": detail})
+        except Exception as exc:   # a bug: report it with the traceback, keep going
+            traceback.print_exc()
+            rows.append({"name": name, "ok": False, "feasible": None, "frames": 0,
+                         "synth_s": 0.0, "render_s": 0.0, "seconds": 0.0,
+                         "message": f"internal error: {type(exc).__name__}: {exc}"})
+    _print_rows(rows)
+    return 0 if all(r["ok"] for r in rows) else 1
+
+
+if __name__ == "__main__":
+    code = main()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    sys.exit(code)

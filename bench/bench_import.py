@@ -1,0 +1,170 @@
+"""Our BVH import vs Blender's ``bpy.ops.import_anim.bvh`` on the same files, one process.
+
+Rows: an SNU folder of annotated takes (ours: the Library panel's folder import, .lab
+labels, one clip Action per labelled segment; Blender: every BVH take of that folder), and
+for each data set (cmu16 cm, CMU mb2 in CMU units at 120 fps, SNU cm) a few files imported
+as whole-take clips (ours: parse, metres/Z-up, clip features, transition costs, one slotted
+Action per file with bulk keys, the .mglib written). Blender's side is
+``import_anim.bvh`` per file (armature + action per file, native rotations). Both run into
+an empty scene in this process; it prints seconds per side and the ratio Blender / ours.
+
+Run: ``make bench`` (isolated HOME/TMPDIR) or
+``.venv/bin/python bench/bench_import.py [--files-per-set N]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+SCRATCH = REPO / ".scratch" / "bench"
+for var, sub in (("HOME", "home"), ("TMPDIR", "tmp"), ("XDG_CACHE_HOME", "home/.cache"),
+                 ("BLENDER_USER_RESOURCES", "blender_user")):
+    os.environ.setdefault(var, str(SCRATCH / sub))
+    Path(os.environ[var]).mkdir(parents=True, exist_ok=True)
+
+import bpy  # noqa: E402
+
+MOCAP = Path(os.environ.get("MG_SHARED_MOCAP", REPO.parent / "shared" / "mocap"))
+# data set -> (folder, Blender importer global_scale to metres)
+DATASETS = {
+    "snu": (MOCAP / "snu_basketball" / "motion", 0.01),
+    "cmu_mb2": (MOCAP / "cmu_mb2", 0.05644),
+    "cmu16": (MOCAP / "cmu16_30fps_cm", 0.01),
+}
+
+
+def _load_addon():
+    """Load the extension from the source tree as a plain package (no repo needed)."""
+    pkg_dir = Path(tempfile.mkdtemp(prefix="mg_bench_pkg_"))
+    (pkg_dir / "motion_grammar").symlink_to(REPO, target_is_directory=True)
+    sys.path.insert(0, str(pkg_dir))
+    import motion_grammar
+
+    motion_grammar.register()
+    return motion_grammar
+
+
+def _ours_files(files: list[Path]) -> float:
+    bpy.ops.wm.read_homefile(use_empty=True)
+    start = time.perf_counter()
+    result = bpy.ops.motion_grammar.import_bvh(
+        source='FILES', directory=str(files[0].parent), label="walk",
+        files=[{"name": f.name} for f in files])
+    elapsed = time.perf_counter() - start
+    assert result == {'FINISHED'}, result
+    assert len(bpy.context.scene.motion_grammar_library.clips) == len(files)
+    return elapsed
+
+
+def _ours_folder(folder: Path) -> float:
+    bpy.ops.wm.read_homefile(use_empty=True)
+    start = time.perf_counter()
+    result = bpy.ops.motion_grammar.import_bvh(source='FOLDER', directory=str(folder))
+    elapsed = time.perf_counter() - start
+    assert result == {'FINISHED'}, result
+    return elapsed
+
+
+def _blender(files: list[Path], scale: float) -> float:
+    bpy.ops.wm.read_homefile(use_empty=True)
+    start = time.perf_counter()
+    for f in files:
+        result = bpy.ops.import_anim.bvh(filepath=str(f), target='ARMATURE', global_scale=scale,
+                                         frame_start=1, use_fps_scale=False,
+                                         update_scene_fps=False, update_scene_duration=False,
+                                         rotate_mode='NATIVE', axis_forward='-Z', axis_up='Y')
+        assert result == {'FINISHED'}, result
+    return time.perf_counter() - start
+
+
+def _frames(files: list[Path]) -> int:
+    return sum(int(f.read_bytes().split(b"Frames:", 1)[1].split()[0]) for f in files)
+
+
+def _labelled_takes(snu: Path, limit: int | None) -> tuple[Path, list[Path]]:
+    """An SNU-layout folder (symlinks) with ``limit`` annotated takes, and their BVH files."""
+    labs = sorted((snu / "annotation").glob("*.lab"))[:limit]
+    root = Path(tempfile.mkdtemp(prefix="mg_bench_snu_"))
+    for sub in ("motion", "annotation", "ballAnnotation"):
+        (root / sub).mkdir()
+    files: list[Path] = []
+    for lab in labs:
+        (root / "annotation" / lab.name).symlink_to(lab)
+        ball = snu / "ballAnnotation" / lab.name
+        if ball.exists():
+            (root / "ballAnnotation" / lab.name).symlink_to(ball)
+        for bvh in sorted((snu / "motion").glob(lab.stem + "_*.bvh")):
+            (root / "motion" / bvh.name).symlink_to(bvh)
+            files.append(bvh)
+    return root, files
+
+
+def _phases(folder: Path) -> None:
+    """Where our folder import spends its time (engine build, Actions, library file)."""
+    from motion_grammar.blender_io import library_store
+
+    bpy.ops.wm.read_homefile(use_empty=True)
+    scene = bpy.context.scene
+    library_store.add_sources(scene, [('FOLDER', str(folder), "")])
+    t0 = time.perf_counter()
+    library = library_store.build_engine_library(scene)
+    t1 = time.perf_counter()
+    library_store.store_library(scene, library)
+    t2 = time.perf_counter()
+    library.save(Path(tempfile.mkdtemp(prefix="mg_bench_lib_")) / "lib.mglib")
+    t3 = time.perf_counter()
+    print(f"phases of the snu folder import: engine build {t1 - t0:.2f} s, "
+          f"Blender Actions {t2 - t1:.2f} s ({library.num_clips} clips, "
+          f"{library.num_frames} frames), .mglib save {t3 - t2:.2f} s")
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--files-per-set", type=int, default=6,
+                        help="whole-file clips per CMU data set")
+    parser.add_argument("--snu-takes", type=int, default=8,
+                        help="annotated SNU takes for the folder import (0 = all)")
+    args = parser.parse_args()
+    addon = _load_addon()
+    rows = []
+    try:
+        print(f"bpy {bpy.app.version_string}")
+        snu_root, snu_files = _labelled_takes(DATASETS["snu"][0].parent, args.snu_takes or None)
+        rows.append(("snu .lab folder", len(snu_files), _frames(snu_files),
+                     lambda: _ours_folder(snu_root),
+                     lambda: _blender(snu_files, DATASETS["snu"][1])))
+        for name in ("cmu16", "cmu_mb2", "snu"):
+            folder, scale = DATASETS[name]
+            files = [f for f in sorted(folder.glob("*.bvh")) if f.name != "t_pose.bvh"]
+            files = files[: args.files_per_set]
+            rows.append((f"{name} files", len(files), _frames(files),
+                         lambda files=files: _ours_files(files),
+                         lambda files=files, scale=scale: _blender(files, scale)))
+        print(f"{'import':16} {'files':>5} {'frames':>7} {'ours s':>8} {'blender s':>10} {'ratio':>7}")
+        total_ours = total_blender = 0.0
+        for label, count, frames, ours_fn, theirs_fn in rows:
+            try:
+                ours = ours_fn()
+            except RuntimeError as exc:   # an engine refusal (e.g. fps) is reported, not hidden
+                print(f"{label:16} ours refused: {str(exc).splitlines()[0][:110]}")
+                continue
+            theirs = theirs_fn()
+            total_ours += ours
+            total_blender += theirs
+            print(f"{label:16} {count:5d} {frames:7d} {ours:8.2f} {theirs:10.2f} {theirs / ours:6.1f}x")
+        print(f"RATIO blender/ours = {total_blender / total_ours:.1f} "
+              f"(ours {total_ours:.2f} s, blender {total_blender:.2f} s)")
+        _phases(snu_root)
+    finally:
+        addon.unregister()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

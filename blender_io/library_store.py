@@ -1,0 +1,428 @@
+"""The action library kept inside the .blend.
+
+What is stored, so that reopening the file restores the library without the source data:
+- ``scene.motion_grammar_library`` (``MG_LibraryProps``): the clip table (id, terminal,
+  label, source, frame range, length, events, partner, ball hand, and a pointer to the clip's
+  Action), the list of imported sources, the skeleton (JSON), fps, the reference armature and
+  the path of the engine library file (``.mglib``) written at the last import;
+- one Action per clip (fake user, so it survives without users), slotted, bulk keyed
+  (``actions.write_action``), tagged with ``mg_clip_id``.
+
+Importing again rebuilds the engine library from *all* recorded sources (one build, so the
+transition costs cover every clip) and only writes Actions for clips not yet in the table:
+a second import of the same files adds nothing. Progress goes to the window manager's
+progress bar (status bar) through the ``progress`` callback.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import logging
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import bpy
+import numpy as np
+from bpy.props import (CollectionProperty, EnumProperty, FloatProperty, IntProperty,
+                       PointerProperty, StringProperty)
+
+from ..motion_grammar_addon.errors import LibraryError
+from . import actions as actions_mod
+from . import armature as armature_mod
+
+log = logging.getLogger(__name__)
+
+ACTION_PREFIX = "MG:"
+COLLECTION_NAME = "Motion Grammar"
+REFERENCE_NAME = "MG_Reference"
+CLIP_ID_PROP = "mg_clip_id"
+
+Progress = Callable[[float, str], None]
+
+
+# ------------------------------------------------------------------ stored data (RNA)
+class MG_LibraryClip(bpy.types.PropertyGroup):
+    """One clip of the stored library (``name`` is the clip id)."""
+
+    terminal: StringProperty(name="Terminal")
+    label: StringProperty(name="Label")
+    source: StringProperty(name="Source", description="Source take (provenance path)")
+    start: IntProperty(name="Start", description="First frame in the source take")
+    end: IntProperty(name="End", description="Last frame in the source take (inclusive)")
+    length: IntProperty(name="Length", description="Frames")
+    partner: StringProperty(name="Partner", description="Partner clip id (pass/catch, ...)")
+    ball_hand: StringProperty(name="Ball hand")
+    events_json: StringProperty(name="Events", description="Event frames from clip start (JSON)")
+    action: PointerProperty(name="Action", type=bpy.types.Action)
+
+
+class MG_LibrarySource(bpy.types.PropertyGroup):
+    """One imported source: a folder (SNU layout or prefix-labelled), a CSV or a BVH file."""
+
+    kind: EnumProperty(items=[('FOLDER', "Folder", ""), ('CSV', "CSV", ""), ('FILE', "File", "")])
+    path: StringProperty(subtype='FILE_PATH')
+    label: StringProperty(description="Label of a single file (empty: from its name)")
+
+
+class MG_LibraryProps(bpy.types.PropertyGroup):
+    """The library of one scene."""
+
+    clips: CollectionProperty(type=MG_LibraryClip)
+    active_index: IntProperty(name="Clip", default=0)
+    sources: CollectionProperty(type=MG_LibrarySource)
+    skeleton_json: StringProperty()
+    fps: FloatProperty(default=30.0)
+    units: StringProperty(default="auto")
+    library_file: StringProperty(name="Library file", subtype='FILE_PATH')
+    reference: PointerProperty(name="Reference armature", type=bpy.types.Object)
+    filter_terminal: StringProperty(name="Terminal", description="Show only this terminal")
+
+
+classes = (MG_LibraryClip, MG_LibrarySource, MG_LibraryProps)
+
+
+def register() -> None:
+    bpy.types.Scene.motion_grammar_library = PointerProperty(type=MG_LibraryProps)
+
+
+def unregister() -> None:
+    if hasattr(bpy.types.Scene, "motion_grammar_library"):
+        del bpy.types.Scene.motion_grammar_library
+
+
+def props(scene) -> MG_LibraryProps:
+    return scene.motion_grammar_library
+
+
+# ------------------------------------------------------------------ engine side helpers
+def _engine():
+    from ..motion_grammar_addon import library as library_pkg
+    from ..motion_grammar_addon.library import labels, store
+    from ..motion_grammar_addon.motion import bvh
+
+    return library_pkg, labels, store, bvh
+
+
+@dataclass
+class ImportReport:
+    """What an import did (for the operator's report and the tests)."""
+
+    added: int = 0
+    already_present: int = 0
+    total: int = 0
+    terminals: dict[str, int] = field(default_factory=dict)
+    thin_terminals: dict[str, int] = field(default_factory=dict)
+    skipped: list[str] = field(default_factory=list)
+    library_file: str = ""
+
+    def message(self) -> str:
+        text = f"added {self.added} clip(s), {self.already_present} already in the library, " \
+               f"{self.total} in total"
+        if self.thin_terminals:
+            text += "; thin: " + ", ".join(f"{t} ({n})" for t, n in self.thin_terminals.items())
+        return text
+
+
+def _combined_csv(sources, folder: Path) -> tuple[list[Path], Path | None]:
+    """SNU folders stay sources; CSVs, prefix folders and single files become one CSV.
+
+    ``build_library`` takes one labels CSV, so every non-SNU input is rewritten as absolute
+    rows ``file,start,end,label,event_frame`` of a temporary CSV in ``folder``.
+    """
+    _lib, labels, _store, bvh = _engine()
+    snu_folders: list[Path] = []
+    rows: list[tuple[str, int, int, str, int]] = []
+
+    def add_whole_file(path: Path, label: str, where: str) -> None:
+        _sk, frames, _ft = bvh.read_bvh_skeleton(path)
+        rows.append((_absolute(str(path)), 0, frames - 1, label, -1))
+
+    for src in sources:
+        path = Path(bpy.path.abspath(src.path))
+        if src.kind == 'FOLDER':
+            if (path / "annotation").is_dir() and any((path / "annotation").glob("*.lab")):
+                snu_folders.append(path)
+                continue
+            found = False
+            for sub in (path, path / "motion"):
+                if sub.is_dir():
+                    segments, _skipped = labels.read_prefix_labels(sub)
+                    for seg in segments:
+                        add_whole_file(seg.file, seg.label, seg.where)
+                        found = True
+            if not found:
+                raise LibraryError("no labelled BVH files in the folder", where=str(path),
+                                   hint="use the SNU layout (motion/ + annotation/*.lab), name "
+                                        "files <label>_*.bvh, or import a labels CSV")
+        elif src.kind == 'CSV':
+            for seg in labels.read_labels_csv(path):
+                end = seg.end if seg.end is not None else bvh.read_bvh_skeleton(seg.file)[1] - 1
+                rows.append((_absolute(str(seg.file)), seg.start, end, seg.label,
+                             -1 if seg.event_frame is None else seg.event_frame))
+        else:
+            label = src.label or labels.label_from_file_name(path.stem)
+            if not label:
+                raise LibraryError("cannot tell the action of this file from its name",
+                                   where=str(path),
+                                   hint="name it <label>_*.bvh (walk_01.bvh), set a label in the "
+                                        "import options, or use a labels CSV")
+            add_whole_file(path, label, str(path))
+    if not rows:
+        return snu_folders, None
+    csv_path = folder / "combined_labels.csv"
+    with csv_path.open("w", newline="", encoding="utf-8") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(labels.CSV_COLUMNS)
+        writer.writerows(rows)
+    return snu_folders, csv_path
+
+
+def build_engine_library(scene, progress: Progress | None = None):
+    """Build the engine ``ActionLibrary`` from every source recorded in the scene."""
+    library_pkg, _labels, _store, _bvh = _engine()
+    lib_props = props(scene)
+    if not len(lib_props.sources):
+        raise LibraryError("the library has no sources", where=f"scene {scene.name!r}",
+                           hint="import BVH files or a folder first")
+    if progress:
+        progress(0.02, "reading labels")
+    with tempfile.TemporaryDirectory(prefix="mg_import_") as tmp:
+        folders, csv_path = _combined_csv(lib_props.sources, Path(tmp))
+        if progress:
+            progress(0.05, "reading BVH takes")
+        units = lib_props.units or "auto"
+        return library_pkg.build_library(folders, csv_path, units=units)
+
+
+def default_library_file(scene) -> Path:
+    """Where an import writes the engine library: beside the .blend, else the user dir."""
+    if bpy.data.filepath:
+        blend = Path(bpy.data.filepath)
+        return blend.with_name(blend.stem + "_library.mglib")
+    try:
+        base = Path(bpy.utils.extension_path_user(__package__.rsplit(".", 1)[0],
+                                                  path="libraries", create=True))
+    except ValueError:   # loaded as a plain module, not as an extension
+        base = Path(tempfile.gettempdir())
+    return base / f"{scene.name}_library.mglib"
+
+
+# ------------------------------------------------------------------ Blender side
+def _collection(scene):
+    coll = bpy.data.collections.get(COLLECTION_NAME)
+    if coll is None:
+        coll = bpy.data.collections.new(COLLECTION_NAME)
+    if coll.name not in scene.collection.children:
+        scene.collection.children.link(coll)
+    return coll
+
+
+def ensure_reference(scene, skeleton) -> bpy.types.Object:
+    """The scene's reference armature for ``skeleton`` (built once)."""
+    lib_props = props(scene)
+    ref = lib_props.reference
+    if ref is not None and ref.name in scene.objects and ref.type == 'ARMATURE' \
+            and ref.data.get(armature_mod.SIGNATURE_PROP) == armature_mod.skeleton_signature(skeleton):
+        return ref
+    ref = armature_mod.build_armature(skeleton, REFERENCE_NAME, collection=_collection(scene))
+    lib_props.reference = ref
+    return ref
+
+
+def _check_skeleton(lib_props, skeleton, store) -> None:
+    if not lib_props.skeleton_json:
+        return
+    old = store.skeleton_from_json(json.loads(lib_props.skeleton_json))
+    if armature_mod.skeleton_signature(old) != armature_mod.skeleton_signature(skeleton):
+        raise LibraryError("the new files use a different skeleton than the library in this "
+                           "scene", where=", ".join(s.path for s in lib_props.sources),
+                           hint="one library holds one skeleton: import them into another scene")
+
+
+def _absolute(path: str) -> str:
+    """Absolute, normalised, symlinks kept (a link's name may carry the label)."""
+    return os.path.normpath(os.path.abspath(bpy.path.abspath(path)))
+
+
+def add_sources(scene, entries: list[tuple[str, str, str]]) -> list[int]:
+    """Record ``(kind, path, label)`` sources not yet recorded; returns their indices."""
+    lib_props = props(scene)
+    known = {(s.kind, _absolute(s.path), s.label): i for i, s in enumerate(lib_props.sources)}
+    added = []
+    for kind, path, label in entries:
+        key = (kind, _absolute(path), label)
+        if key in known:
+            continue
+        item = lib_props.sources.add()
+        item.kind, item.path, item.label = kind, key[1], label
+        known[key] = len(lib_props.sources) - 1
+        added.append(known[key])
+    return added
+
+
+def import_sources(scene, entries: list[tuple[str, str, str]], *, units: str = "auto",
+                   library_file: str | None = None, progress: Progress | None = None) -> ImportReport:
+    """Import sources into the scene's library; raises ``MotionGrammarError`` on bad input.
+
+    Nothing is changed in the scene when the build fails (sources are recorded only after
+    the engine library was built).
+    """
+    _lib, _labels, store, _bvh = _engine()
+    lib_props = props(scene)
+    previous_units = lib_props.units
+    added_sources = add_sources(scene, entries)
+    lib_props.units = units
+    try:
+        library = build_engine_library(scene, progress)
+        _check_skeleton(lib_props, library.skeleton, store)
+    except Exception:
+        for index in sorted(added_sources, reverse=True):
+            lib_props.sources.remove(index)
+        lib_props.units = previous_units
+        raise
+    report = store_library(scene, library, progress=progress)
+    target = Path(bpy.path.abspath(library_file)) if library_file else default_library_file(scene)
+    saved = library.save(target)
+    lib_props.library_file = str(saved)
+    report.library_file = str(saved)
+    return report
+
+
+def store_library(scene, library, progress: Progress | None = None) -> ImportReport:
+    """Write the clips of an engine library that the scene does not hold yet."""
+    _lib, _labels, store, _bvh = _engine()
+    lib_props = props(scene)
+    _check_skeleton(lib_props, library.skeleton, store)
+    lib_props.skeleton_json = json.dumps(store.skeleton_to_json(library.skeleton))
+    lib_props.fps = float(library.fps)
+    ensure_reference(scene, library.skeleton)
+    frames = armature_mod.rest_frames(library.skeleton)
+    present = {c.name for c in lib_props.clips if c.action is not None}
+    report = ImportReport(terminals=library.terminals(),
+                          thin_terminals=dict(library.thin_terminals),
+                          skipped=list(library.skipped))
+    index_of = {c.name: k for k, c in enumerate(lib_props.clips)}   # indices: add() may move items
+    todo = [i for i, clip in enumerate(library.clips) if clip.clip_id not in present]
+    report.already_present = library.num_clips - len(todo)
+    for n, i in enumerate(todo):
+        clip = library.clips[i]
+        rows = library.rows(i)
+        rotations = library.rotations[rows].astype(np.float64)
+        rotations /= np.linalg.norm(rotations, axis=-1, keepdims=True)
+        action, _slot = actions_mod.write_action(
+            library.skeleton, library.root_positions[rows].astype(np.float64), rotations,
+            ACTION_PREFIX + clip.clip_id, frames=frames, slot_name=REFERENCE_NAME)
+        action.use_fake_user = True
+        action[CLIP_ID_PROP] = clip.clip_id
+        k = index_of.get(clip.clip_id)
+        item = lib_props.clips[k] if k is not None else lib_props.clips.add()
+        item.name = clip.clip_id
+        item.terminal, item.label, item.source = clip.terminal, clip.label, clip.source
+        item.start, item.end, item.length = clip.start, clip.end, clip.length
+        item.partner = clip.partner or ""
+        item.ball_hand = clip.ball_hand or ""
+        item.events_json = json.dumps(clip.events)
+        item.action = action
+        report.added += 1
+        if progress and (n % 8 == 0 or n == len(todo) - 1):
+            progress(0.3 + 0.7 * (n + 1) / max(len(todo), 1), clip.clip_id)
+    report.total = len(lib_props.clips)
+    log.info("library of scene %s: %s", scene.name, report.message())
+    return report
+
+
+def engine_library(scene):
+    """The engine ``ActionLibrary`` of the scene, read from the library file of the last import.
+
+    Raises ``LibraryError`` naming the missing file, with the fix, when it is gone.
+    """
+    _lib, _labels, store, _bvh = _engine()
+    lib_props = props(scene)
+    if not lib_props.library_file:
+        raise LibraryError("the scene has no action library", where=f"scene {scene.name!r}",
+                           hint="import BVH clips in the Motion Grammar > Library panel")
+    path = Path(bpy.path.abspath(lib_props.library_file))
+    if not path.is_file():
+        raise LibraryError("library file not found", where=str(path),
+                           hint="press Rebuild in the Library panel (needs the source files) "
+                                "or set the library file")
+    return store.load_library(path)
+
+
+def rebuild(scene, progress: Progress | None = None) -> ImportReport:
+    """Build the engine library again from the recorded sources and rewrite its file."""
+    library = build_engine_library(scene, progress)
+    report = store_library(scene, library, progress)
+    lib_props = props(scene)
+    target = Path(bpy.path.abspath(lib_props.library_file)) if lib_props.library_file \
+        else default_library_file(scene)
+    lib_props.library_file = str(library.save(target))
+    report.library_file = lib_props.library_file
+    return report
+
+
+def clear(scene) -> None:
+    """Remove every clip Action, the reference armature and the table."""
+    lib_props = props(scene)
+    for clip in lib_props.clips:
+        if clip.action is not None:
+            bpy.data.actions.remove(clip.action)
+    ref = lib_props.reference
+    if ref is not None:
+        data = ref.data
+        bpy.data.objects.remove(ref)
+        if data is not None and data.users == 0:
+            bpy.data.armatures.remove(data)
+    lib_props.clips.clear()
+    lib_props.sources.clear()
+    lib_props.skeleton_json = ""
+    lib_props.library_file = ""
+    lib_props.active_index = 0
+
+
+def preview_clip(scene, index: int) -> bpy.types.Object:
+    """Put clip ``index`` on the reference armature and fit the scene range to it."""
+    lib_props = props(scene)
+    if not 0 <= index < len(lib_props.clips):
+        raise LibraryError(f"no clip number {index}", where=f"scene {scene.name!r}",
+                           hint=f"the library has {len(lib_props.clips)} clip(s)")
+    clip = lib_props.clips[index]
+    if clip.action is None:
+        raise LibraryError("the clip's Action is missing", where=clip.name,
+                           hint="press Rebuild in the Library panel")
+    store = _engine()[2]
+    skeleton = store.skeleton_from_json(json.loads(lib_props.skeleton_json))
+    ref = ensure_reference(scene, skeleton)
+    action = clip.action
+    actions_mod.assign_action(ref, action, action.slots[0])
+    first, last = (int(round(v)) for v in action.frame_range)
+    scene.frame_start, scene.frame_end = first, last
+    scene.render.fps = int(round(lib_props.fps)) or 30
+    scene.frame_set(first)
+    lib_props.active_index = index
+    return ref
+
+
+def statistics(scene) -> dict:
+    """Clip counts per terminal, total frames and seconds, sources, thin terminals."""
+    lib_props = props(scene)
+    counts: dict[str, int] = {}
+    frames = 0
+    for clip in lib_props.clips:
+        counts[clip.terminal] = counts.get(clip.terminal, 0) + 1
+        frames += clip.length
+    fps = lib_props.fps or 30.0
+    return {"clips": len(lib_props.clips), "terminals": dict(sorted(counts.items())),
+            "frames": frames, "seconds": frames / fps, "sources": len(lib_props.sources),
+            "source_takes": len({c.source for c in lib_props.clips}),
+            "thin": {t: n for t, n in counts.items() if n < _thin_count()}}
+
+
+def _thin_count() -> int:
+    from ..motion_grammar_addon.library.terminals import THIN_CLIP_COUNT
+
+    return int(THIN_CLIP_COUNT)

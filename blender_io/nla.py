@@ -1,0 +1,279 @@
+"""A scene plan on rigged characters: one NLA track per player, one strip per clip instance.
+
+Each clip instance becomes its own Action (helper E's bulk writer ``actions.write_action``)
+holding that stretch of the player's stitched motion from ``scene.poses``: the clip placed at
+the instance's root position and heading, its root aligned to the plan's ``root_path``, and
+the thesis Stitch/Warp applied across every seam. The warp is baked into the instance
+actions, so consecutive strips on one track meet without a jump and Blender evaluates exactly
+the engine's motion. (NLA blend in/out on a single track would fade toward the rest pose, not
+toward the neighbouring strip, so strips carry blend in/out 0 and seams are smoothed by the
+warp; both are set explicitly, as are blend type and extrapolation.)
+
+Strips are named ``<terminal>|<source>:<start>-<end>`` so the action string reads in the NLA
+editor. Tracks made here are named ``MG <player>``; applying a plan again replaces them (and the
+actions they used) instead of stacking new ones.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+from dataclasses import dataclass, field
+
+import bpy
+import numpy as np
+
+from ..motion_grammar_addon.scene.kinematics import forward_positions
+from ..motion_grammar_addon.scene.poses import PlayerMotion, player_motions
+from . import actions as actions_mod
+from . import armature as armature_mod
+from . import characters
+
+log = logging.getLogger(__name__)
+
+FRAME_OFFSET = 1           # Blender frame of scene frame 0
+TRACK_PREFIX = "MG "
+PLAN_PROP = "mg_plan"      # JSON of the last applied plan (scene and play collection)
+BAKED_TRACK = "MG baked"
+
+
+@dataclass
+class PlayResult:
+    """What ``apply_plan`` built, for callers and tests (names, not bpy references)."""
+
+    play: str
+    collection: str
+    rigs: dict[str, str] = field(default_factory=dict)            # player -> rig object name
+    strips: dict[str, list[str]] = field(default_factory=dict)    # player -> strip names
+    ball: str | None = None
+    frame_start: int = FRAME_OFFSET
+    frame_end: int = FRAME_OFFSET
+
+
+def play_name(plan: dict) -> str:
+    diagram = plan.get("diagram") or {}
+    return str(diagram.get("name") or plan.get("name") or "Play")
+
+
+def strip_name(inst) -> str:
+    """``dribble|s_003_1_1:170-189``: terminal, then the clip's source range."""
+    clip_id = inst.clip_id
+    parts = clip_id.split(":")
+    core = ":".join(parts[:2]) if len(parts) >= 2 else clip_id
+    return f"{inst.terminal}|{core}"
+
+
+def _track_name(player: str) -> str:
+    return f"{TRACK_PREFIX}{player}"
+
+
+def clear_tracks(rig, player: str) -> int:
+    """Remove this add-on's tracks of ``rig`` and the instance actions only they used."""
+    ad = rig.animation_data
+    if ad is None:
+        return 0
+    removed = 0
+    for track in list(ad.nla_tracks):
+        if track.name == _track_name(player) or track.name == BAKED_TRACK:
+            used = [s.action for s in track.strips if s.action is not None]
+            ad.nla_tracks.remove(track)
+            removed += 1
+            for act in used:
+                if act.users == 0 and act.get("mg_play") is not None:
+                    bpy.data.actions.remove(act)
+    if ad.action is not None and ad.action.get("mg_baked"):
+        old = ad.action
+        ad.action = None
+        if old.users == 0:
+            bpy.data.actions.remove(old)
+    return removed
+
+
+def _reference_frame(skeleton, motion: PlayerMotion):
+    positions, world = forward_positions(skeleton, motion.root_positions[:1],
+                                         motion.rotations[:1], with_rotations=True)
+    return positions[0], world[0]
+
+
+def _instance_spans(motion: PlayerMotion, frame_count: int) -> list[tuple[int, int]]:
+    """Scene frames each strip covers: from its clip's start to the next clip's start - 1."""
+    starts = [min(max(i.start, 0), frame_count - 1) for i in motion.instances]
+    spans = []
+    for k, s in enumerate(starts):
+        end = (starts[k + 1] - 1) if k + 1 < len(starts) else frame_count - 1
+        spans.append((s, max(s, end)))
+    return spans
+
+
+def write_player_track(rig, skeleton, motion: PlayerMotion, play: str, frame_count: int,
+                       rest=None) -> list[str]:
+    """One NLA track with one strip per clip instance of ``motion``; returns the strip names."""
+    rest = rest or armature_mod.rest_frames(skeleton)
+    ad = rig.animation_data or rig.animation_data_create()
+    clear_tracks(rig, motion.player)
+    ad.action = None
+    bpy.context.view_layer.update()         # rig.pose must exist before strip.action_slot
+    track = ad.nla_tracks.new()
+    track.name = _track_name(motion.player)
+    names = []
+    spans = _instance_spans(motion, frame_count)
+    for k, (inst, (s, e)) in enumerate(zip(motion.instances, spans)):
+        name = strip_name(inst)
+        action, slot = actions_mod.write_action(
+            skeleton, motion.root_positions[s:e + 1], motion.rotations[s:e + 1],
+            f"{motion.player}|{name}", frame_start=1, slot_name=motion.player, frames=rest)
+        action["mg_play"] = play
+        action["mg_player"] = motion.player
+        action["mg_clip_id"] = inst.clip_id
+        strip = track.strips.new(name, FRAME_OFFSET + s, action)
+        strip.action_slot = slot
+        strip.name = name
+        strip.blend_type = 'REPLACE'
+        strip.extrapolation = 'HOLD' if k == 0 else 'HOLD_FORWARD'
+        strip.use_auto_blend = False
+        strip.blend_in = 0.0
+        strip.blend_out = 0.0
+        strip.use_sync_length = False
+        names.append(strip.name)
+    return names
+
+
+def apply_plan(plan: dict, library, *, scene=None, motions: dict[str, PlayerMotion] | None = None,
+               with_ball: bool = True) -> PlayResult:
+    """Build or update the play of ``plan``: characters, NLA tracks, ball, frame range."""
+    from . import ball as ball_mod
+    scene = scene or bpy.context.scene
+    motions = motions if motions is not None else player_motions(plan, library)
+    play = play_name(plan)
+    frame_count = int(plan["frame_count"])
+    coll = characters.play_collection(play, scene)
+    skeleton = library.skeleton
+    rest = armature_mod.rest_frames(skeleton)
+    result = PlayResult(play=play, collection=coll.name)
+    wanted = set(motions)
+    for obj in list(coll.all_objects):      # players no longer in the plan
+        pid = obj.get(characters.PLAYER_PROP)
+        if pid is not None and pid not in wanted and obj.get(characters.ROLE_PROP) != "ball":
+            characters.remove_character(coll, pid)
+    for index, (pid, motion) in enumerate(motions.items()):
+        rig = characters.build_character(skeleton, pid, motion.team, play, index=index,
+                                         reference=_reference_frame(skeleton, motion),
+                                         scene=scene)
+        result.rigs[pid] = rig.name
+        result.strips[pid] = write_player_track(rig, skeleton, motion, play, frame_count, rest)
+    if with_ball:
+        result.ball = ball_mod.animate_ball(coll, plan_ball(plan, library, motions), play).name
+    fps = float(plan.get("fps", library.fps))
+    scene.render.fps = int(round(fps))
+    scene.render.fps_base = round(fps) / fps if fps else 1.0
+    scene.frame_start = FRAME_OFFSET
+    scene.frame_end = FRAME_OFFSET + frame_count - 1
+    result.frame_start, result.frame_end = scene.frame_start, scene.frame_end
+    text = json.dumps(plan)
+    scene[PLAN_PROP] = text
+    coll[PLAN_PROP] = text
+    scene.frame_set(scene.frame_start)
+    return result
+
+
+def plan_ball(plan: dict, library, motions=None) -> np.ndarray:
+    """The plan's ``ball`` (one [x, y, z] per frame) or, when it is missing, ``scene.ball``."""
+    ball = plan.get("ball")
+    if ball is not None and len(ball) == int(plan["frame_count"]):
+        return np.asarray(ball, dtype=np.float64)
+    from ..motion_grammar_addon.scene.ball import ball_path
+    return ball_path(plan, library, motions)
+
+
+def stored_plan(scene=None) -> dict | None:
+    """The last plan applied in ``scene`` (for Update), or None."""
+    scene = scene or bpy.context.scene
+    text = scene.get(PLAN_PROP)
+    return json.loads(text) if text else None
+
+
+# ----------------------------------------------------------------------------- bake
+def _write_channel_keys(action, slot, names: list[str], frames: np.ndarray,
+                        quats: np.ndarray, locs: np.ndarray, keyed_loc: np.ndarray) -> None:
+    """Bulk-write pose-bone quaternion/location keys (already in pose-channel space)."""
+    bag = action.layers.new("Layer").strips.new(type='KEYFRAME').channelbag(slot, ensure=True)
+    n = len(frames)
+
+    def fill(path: str, index: int, values: np.ndarray, group) -> None:
+        fc = bag.fcurves.new(path, index=index)
+        fc.group = group
+        fc.keyframe_points.add(n)
+        co = np.empty((n, 2), dtype=np.float32)
+        co[:, 0], co[:, 1] = frames, values
+        fc.keyframe_points.foreach_set("co", co.ravel())
+        fc.keyframe_points.foreach_set("interpolation", np.ones(n, dtype=np.int32))
+        fc.update()
+
+    for j, name in enumerate(names):
+        group = bag.groups.new(name)
+        base = f'pose.bones["{bpy.utils.escape_identifier(name)}"]'
+        for k in range(4):
+            fill(base + ".rotation_quaternion", k, quats[:, j, k], group)
+        if keyed_loc[j]:
+            for k in range(3):
+                fill(base + ".location", k, locs[:, j, k], group)
+
+
+def bake_play(play: str, scene=None) -> dict[str, str]:
+    """Evaluate every character's NLA stack frame by frame into one action per character.
+
+    The baked action becomes the rig's active action (slot set) and the play's tracks are
+    muted, not deleted, so exporters (FBX, glTF) see one clip and the NLA edit stays
+    recoverable. Returns player -> baked action name.
+    """
+    scene = scene or bpy.context.scene
+    coll = bpy.data.collections.get(f"Play: {play}")
+    if coll is None:
+        raise ValueError(f"no play named {play!r} in this file (collection 'Play: {play}')")
+    rigs = [o for o in coll.all_objects if o.get(characters.ROLE_PROP) == "rig"]
+    frames = np.arange(scene.frame_start, scene.frame_end + 1)
+    data = {}
+    for rig in rigs:
+        if rig.animation_data is not None and rig.animation_data.action is not None \
+                and rig.animation_data.action.get("mg_baked"):
+            old = rig.animation_data.action
+            rig.animation_data.action = None
+            if old.users == 0:
+                bpy.data.actions.remove(old)
+        for t in (rig.animation_data.nla_tracks if rig.animation_data else []):
+            t.mute = False
+        nb = len(rig.pose.bones)
+        data[rig.name] = (np.empty((len(frames), nb, 4)), np.empty((len(frames), nb, 3)))
+    current = scene.frame_current
+    qbuf = None
+    for i, f in enumerate(frames):
+        scene.frame_set(int(f))
+        for rig in rigs:
+            bones = rig.pose.bones
+            q, l = data[rig.name]
+            qbuf = np.empty(len(bones) * 4)
+            lbuf = np.empty(len(bones) * 3)
+            bones.foreach_get("rotation_quaternion", qbuf)
+            bones.foreach_get("location", lbuf)
+            q[i] = qbuf.reshape(-1, 4)
+            l[i] = lbuf.reshape(-1, 3)
+    out = {}
+    for rig in rigs:
+        q, l = data[rig.name]
+        names = [b.name for b in rig.pose.bones]
+        keyed = np.abs(l).max(axis=(0, 2)) > 1e-9
+        pid = rig.get(characters.PLAYER_PROP, rig.name)
+        action = bpy.data.actions.new(f"{pid} baked")
+        slot = action.slots.new(id_type='OBJECT', name=pid)
+        _write_channel_keys(action, slot, names, frames.astype(np.float64), q, l, keyed)
+        action["mg_baked"] = True
+        action["mg_play"] = play
+        ad = rig.animation_data or rig.animation_data_create()
+        for t in ad.nla_tracks:
+            if t.name.startswith(TRACK_PREFIX):
+                t.mute = True
+        ad.action = action
+        ad.action_slot = slot
+        out[pid] = action.name
+    scene.frame_set(current)
+    return out

@@ -1,0 +1,368 @@
+"""Build an action library from BVH takes and their labels.
+
+Sources are folders (see ``sources``) and/or one labels CSV. Every take is read once,
+converted to the court frame (metres, Z up) at the library fps, and its labelled spans cut
+into clips; then features, transition costs, partners' placement and provenance are added.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections import Counter
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import LabelError, LibraryError
+from ..motion.bvh import has_converter_tpose, read_bvh
+from ..motion.facing import heading_angles
+from ..motion.fk import forward_kinematics
+from ..motion.motion import Motion
+from ..motion.resample import resample
+from ..motion.skeleton import Skeleton
+from ..motion.units import UNIT_SCALE, guess_unit, to_court_frame
+from .autolabel import forward_locomotion_windows
+from .clips import BALL_HAND_CODES, BALL_HAND_NAMES, BALL_NONE, ActionLibrary, Clip
+from .features import compute_features, rotate_xy, wrap_angle
+from .labels import Segment, read_labels_csv
+from .mirror import clips_to_mirror, mirror_frames, mirror_joint_map, mirrored_clip
+from .partners import match_partners
+from .provenance import ProvenanceRecorder
+from .sources import scan_source
+from .terminals import BASKETBALL_TERMINALS, THIN_CLIP_COUNT, event_for, terminal_for
+from .transitions import lee_joint_weights, transition_costs
+
+log = logging.getLogger(__name__)
+
+LIBRARY_FPS = 30.0
+BONE_TOLERANCE_M = 0.005   # bone offsets of "the same skeleton" may differ by rounding only
+
+
+@dataclass
+class _Take:
+    """One source take in the court frame at the library fps, and how its frames map back."""
+
+    motion: Motion
+    source_fps: float
+    source_frames: int
+    converter_tpose: bool
+
+    @property
+    def ratio(self) -> float:
+        """Library frames per source frame."""
+        return self.motion.fps / self.source_fps
+
+    def to_library(self, frame: int) -> int:
+        return min(int(round(frame * self.ratio)), self.motion.num_frames - 1)
+
+    def to_source(self, frame: int) -> int:
+        return min(int(round(frame / self.ratio)), self.source_frames - 1)
+
+
+def _load_take(path: Path, units: str, fps: float) -> _Take:
+    motion = read_bvh(path)
+    unit = guess_unit(motion.skeleton) if units == "auto" else units
+    if unit not in UNIT_SCALE:
+        raise LibraryError(f"unknown units {unit!r}", hint=f"use one of {sorted(UNIT_SCALE)} or auto")
+    court = to_court_frame(motion, UNIT_SCALE[unit])
+    if abs(court.fps - fps) > 1e-6:
+        log.info("%s: resampling %g -> %g fps", path.name, court.fps, fps)
+        court = resample(court, fps)
+    return _Take(court, motion.fps, motion.num_frames, has_converter_tpose(motion))
+
+
+@dataclass
+class _Cut:
+    """Where one segment's clip went: library rows, source frames and event offset."""
+
+    offset: int
+    length: int
+    source: str
+    ball: np.ndarray
+    start: int
+    end: int
+    event: int | None
+    source_fps: float | None
+
+
+def _same_skeleton(a: Skeleton, b: Skeleton) -> tuple[str | None, float]:
+    """(why two metre skeletons are not one skeleton or None, largest offset difference in m).
+
+    Joints and hierarchy must match and bone lengths agree within ``BONE_TOLERANCE_M``; offset
+    directions may differ a little (a retarget to the same rig, e.g. CMU 69 on the SNU rig).
+    """
+    if a.names != b.names:
+        return f"joints differ ({a.num_joints} vs {b.num_joints} joints)", 0.0
+    if not np.array_equal(a.parents, b.parents):
+        return "joint hierarchy differs", 0.0
+    if a.num_joints < 2:
+        return None, 0.0
+    length_diff = float(np.abs(a.bone_lengths()[1:] - b.bone_lengths()[1:]).max())
+    if length_diff > BONE_TOLERANCE_M:
+        return f"bone lengths differ by up to {length_diff * 100:.1f} cm", length_diff
+    return None, float(np.abs(a.offsets[1:] - b.offsets[1:]).max())
+
+
+def _ball_codes(spans: list[tuple[int, int, str]], num_frames: int) -> np.ndarray:
+    codes = np.full(num_frames, BALL_NONE, dtype=np.int8)
+    for start, end, hand in spans:
+        codes[max(start, 0):min(end, num_frames - 1) + 1] = BALL_HAND_CODES[hand]
+    return codes
+
+
+def _majority_hand(codes: np.ndarray) -> str | None:
+    counts = np.bincount(codes.astype(np.int64), minlength=3)
+    if counts[1] == 0 and counts[2] == 0:
+        return None
+    return BALL_HAND_NAMES[1 if counts[1] >= counts[2] else 2]
+
+
+def _partner_placement(clips: list[Clip], root: np.ndarray,
+                       headings: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Partner start pose in each clip's start frame, and the partner's start lag in frames."""
+    index = {clip.clip_id: i for i, clip in enumerate(clips)}
+    pose = np.full((len(clips), 3), np.nan, dtype=np.float32)
+    lag = np.zeros(len(clips), dtype=np.int32)
+    for i, clip in enumerate(clips):
+        j = index.get(clip.partner) if clip.partner else None
+        if j is None:
+            continue
+        other = clips[j]
+        h0 = float(headings[clip.offset])
+        delta = root[other.offset, :2].astype(np.float64) - root[clip.offset, :2]
+        pose[i, :2] = rotate_xy(delta, -h0)
+        pose[i, 2] = wrap_angle(float(headings[other.offset]) - h0)
+        lag[i] = other.start - clip.start
+    return pose, lag
+
+
+def _add_mirrored(clips: list[Clip], skeleton: Skeleton, mode: str, notes: list[str],
+                  root: np.ndarray, rot: np.ndarray, head: np.ndarray,
+                  ball: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Append mirrored copies of the chosen clips (records and frame rows), in place for clips."""
+    chosen = clips_to_mirror(clips, mode, THIN_CLIP_COUNT)
+    perm = mirror_joint_map(skeleton) if chosen else None
+    if perm is None:
+        if chosen:
+            notes.append("mirroring skipped: the skeleton is not left-right symmetric")
+            log.warning(notes[-1])
+        return root, rot, head, ball
+    rows = np.concatenate([np.arange(clips[i].offset, clips[i].offset + clips[i].length)
+                           for i in chosen])
+    m_root, m_rot, m_head, m_ball = mirror_frames(root[rows], rot[rows], head[rows], ball[rows],
+                                                  perm)
+    ids = {clips[i].clip_id for i in chosen}
+    offset = root.shape[0]
+    for i in chosen:
+        clips.append(mirrored_clip(clips[i], offset, ids))
+        offset += clips[i].length
+    notes.append(f"added {len(chosen)} mirrored clip(s) ({mode})")
+    return (np.concatenate([root, m_root]), np.concatenate([rot, m_rot]),
+            np.concatenate([head, m_head]), np.concatenate([ball, m_ball]))
+
+
+def build_library(sources: list[Path], labels_csv: Path | None = None, *,
+                  units: str = "auto", fps: float = LIBRARY_FPS,
+                  auto_locomotion: list[Path] | None = None,
+                  mirror: str = "none") -> ActionLibrary:
+    """Build an ``ActionLibrary`` from source folders (see module docstring).
+
+    ``auto_locomotion`` names SNU-layout folders (added to ``sources`` when missing) whose
+    unlabelled takes with a ``transition/`` span also give forward walk/run clips
+    (``label_source="auto"``), e.g. ``snu_cmu69_retarget``; frames with the ball in hand
+    are never used. ``mirror`` (``none``/``thin``/``all``) adds left-right mirrored copies
+    (``label_source="mirror"``) of all clips or of those whose mirrored terminal is thin.
+
+    Raises ``LibraryError`` when nothing usable is found or skeletons are mixed, and
+    ``LabelError``/``BVHError`` (file:line) for malformed input.
+    """
+    sources = [Path(s) for s in sources]
+    auto_folders = {Path(a).resolve() for a in auto_locomotion or []}
+    sources += [Path(a) for a in auto_locomotion or []
+                if Path(a).resolve() not in {s.resolve() for s in sources}]
+    if not sources and labels_csv is None:
+        raise LibraryError("no sources given", hint="pass --source DIR (and/or --labels CSV)")
+    scanned = [scan_source(folder, use_prefix=labels_csv is None) for folder in sources]
+    for src in scanned:
+        if not src.segments and labels_csv is None and not (
+                src.folder.resolve() in auto_folders and src.unlabelled):
+            raise LibraryError("source folder has no labelled clips", where=str(src.folder),
+                               hint="SNU layout needs annotation/*.lab; otherwise give --labels "
+                                    "CSV or name files <label>_*.bvh (e.g. walk_01.bvh)")
+    segments: list[Segment] = [s for src in scanned for s in src.segments]
+    ball_spans: dict[Path, list[tuple[int, int, str]]] = {}
+    for src in scanned:
+        motion_dir = src.folder / "motion" if (src.folder / "motion").is_dir() else src.folder
+        for name, spans in src.ball_spans.items():
+            ball_spans.setdefault((motion_dir / name).resolve(), []).extend(spans)
+    skipped: list[str] = [s for src in scanned for s in src.skipped]
+    label_files: dict[Path, set[Path]] = {p: t for src in scanned for p, t in src.label_files.items()}
+    if labels_csv is not None:
+        segments.extend(read_labels_csv(Path(labels_csv), sources))
+
+    # Labels that serve no terminal are skipped and reported.
+    unmapped = Counter(s.label for s in segments if terminal_for(s.label) is None)
+    for label, count in sorted(unmapped.items()):
+        skipped.append(f"label {label!r}: {count} segment(s) serve no terminal")
+        log.warning("skipping %d segment(s) labelled %r: no terminal", count, label)
+    segments = [s for s in segments if terminal_for(s.label) is not None]
+    auto_spans: dict[Path, tuple[int, int] | None] = {}
+    for src in scanned:
+        if src.folder.resolve() in auto_folders:
+            auto_spans.update({path.resolve(): span for path, span in src.unlabelled.items()})
+    if not segments and not auto_spans:
+        raise LibraryError("no labelled clips found",
+                           where=", ".join(str(s) for s in sources) or str(labels_csv),
+                           hint="SNU layout needs annotation/*.lab; otherwise give --labels CSV "
+                                "or name files <label>_*.bvh")
+    partners = match_partners(segments)
+
+    provenance = ProvenanceRecorder()
+    by_file: dict[Path, list[int]] = {}
+    for index, segment in enumerate(segments):
+        by_file.setdefault(segment.file.resolve(), []).append(index)
+    for path in auto_spans:
+        by_file.setdefault(path, [])
+
+    skeleton: Skeleton | None = None
+    skeleton_file: Path | None = None
+    pieces_root, pieces_rot, pieces_head, pieces_ball = [], [], [], []
+    cuts: dict[int, _Cut] = {}
+    offset = 0
+    for path in sorted(by_file):
+        loaded = _load_take(path, units, fps)
+        take = loaded.motion
+        if skeleton is None:
+            skeleton, skeleton_file = take.skeleton, path
+        else:
+            why, offset_diff = _same_skeleton(skeleton, take.skeleton)
+            if why:
+                raise LibraryError(f"one library holds one skeleton, but {why}",
+                                   where=f"{skeleton_file} vs {path}",
+                                   hint="build a separate library per skeleton (or retarget first)")
+            if offset_diff > BONE_TOLERANCE_M:
+                note = (f"{path.name}: same rig as {skeleton_file.name} but joint offsets differ "
+                        f"by up to {offset_diff * 100:.1f} cm; played on the library skeleton")
+                log.warning(note)
+                skipped.append(note)
+        if take.joint_translations is not None:
+            log.warning("%s: joint position channels are not kept in the library", path)
+        world = forward_kinematics(take)
+        world = world[0] if isinstance(world, tuple) else world
+        try:
+            headings = heading_angles(take.skeleton, world)
+        except ValueError as exc:
+            raise LibraryError(str(exc), where=str(path),
+                               hint="the library needs a skeleton with left/right hip joints") from None
+        ball_source = _ball_codes(ball_spans.get(path, []), loaded.source_frames)
+        ball = ball_source[[loaded.to_source(f) for f in range(take.num_frames)]]
+        source_name = provenance.name(path)
+        if path in auto_spans:
+            first, last = auto_spans[path] or (0, loaded.source_frames - 1)
+            for start, end, label in forward_locomotion_windows(
+                    take.root_positions, headings, take.fps, loaded.to_library(first),
+                    loaded.to_library(last), exclude=ball > 0):
+                by_file[path].append(len(segments))
+                segments.append(Segment(file=path, label=label, start=loaded.to_source(start),
+                                        end=loaded.to_source(end), where=f"{path}:auto",
+                                        label_source="auto"))
+        for index in sorted(by_file[path], key=lambda i: (segments[i].start, i)):
+            segment = segments[index]
+            start = segment.start
+            if segment.end is None and start == 0 and loaded.converter_tpose:
+                start = 1                              # the converter's T-pose is no motion
+            end = loaded.source_frames - 1 if segment.end is None else segment.end
+            if end >= loaded.source_frames:
+                raise LabelError(f"frame range [{segment.start}, {end}] runs past the last "
+                                 f"frame {loaded.source_frames - 1} of {path.name}",
+                                 where=segment.where, hint="frames are 0-based and inclusive")
+            first, last = loaded.to_library(start), loaded.to_library(end)
+            if last - first + 1 < 2:
+                skipped.append(f"{segment.where}: clip shorter than 2 frames")
+                continue
+            rows = slice(first, last + 1)
+            pieces_root.append(take.root_positions[rows])
+            pieces_rot.append(take.rotations[rows])
+            pieces_head.append(headings[rows])
+            pieces_ball.append(ball[rows])
+            event = None
+            if segment.event_frame is not None:
+                if start <= segment.event_frame <= end:
+                    event = loaded.to_library(segment.event_frame) - first
+                else:
+                    skipped.append(f"{segment.where}: event frame {segment.event_frame} outside "
+                                   f"the clip; event dropped")
+            cuts[index] = _Cut(offset=offset, length=last - first + 1, source=source_name,
+                               ball=ball[rows], start=start, end=end, event=event,
+                               source_fps=None if loaded.ratio == 1.0 else loaded.source_fps)
+            offset += last - first + 1
+    if skeleton is None or not cuts:
+        raise LibraryError("no clip of at least 2 frames could be cut",
+                           where=", ".join(str(s) for s in sources) or str(labels_csv),
+                           hint="check the labels' frame ranges")
+
+    # Clip table: ids first (partners refer to them), then the records.
+    ids: dict[int, str] = {}
+    seen: Counter = Counter()
+    order = sorted(cuts, key=lambda i: cuts[i].offset)      # row order
+    for index in order:
+        cut = cuts[index]
+        base = f"{segments[index].file.stem}:{cut.start}-{cut.end}:{segments[index].label}"
+        seen[base] += 1
+        ids[index] = base if seen[base] == 1 else f"{base}#{seen[base]}"
+    clips: list[Clip] = []
+    for index in order:
+        segment, cut = segments[index], cuts[index]
+        event_name = event_for(segment.label)
+        events = {event_name: cut.event} if event_name and cut.event is not None else {}
+        partner = partners.get(index)
+        clips.append(Clip(
+            clip_id=ids[index], terminal=terminal_for(segment.label) or "", label=segment.label,
+            source=cut.source, start=cut.start, end=cut.end, events=events,
+            partner=ids.get(partner) if partner is not None else None,
+            ball_hand=_majority_hand(cut.ball), offset=cut.offset, length=cut.length,
+            take=segment.take, person=segment.person, label_source=segment.label_source,
+            source_fps=cut.source_fps))
+
+    root64, rot64 = np.concatenate(pieces_root), np.concatenate(pieces_rot)
+    head64, ball = np.concatenate(pieces_head), np.concatenate(pieces_ball)
+    if mirror != "none":
+        root64, rot64, head64, ball = _add_mirrored(clips, skeleton, mirror, skipped,
+                                                    root64, rot64, head64, ball)
+    root = root64.astype(np.float32)
+    rotations = rot64.astype(np.float32)
+    headings = head64.astype(np.float32)
+    offsets = np.array([c.offset for c in clips])
+    lengths = np.array([c.length for c in clips])
+    features = compute_features(root64, rot64, head64, offsets, lengths)
+    weights = lee_joint_weights(skeleton)
+    cost = transition_costs(features.boundary_pose, features.boundary_velocity,
+                            features.boundary_root, weights)
+
+    used_takes = {path for path, indices in by_file.items()
+                  if any(index in cuts for index in indices)}
+    for take_path in sorted(used_takes):
+        provenance.add(take_path)
+    for lab in sorted(label_files):
+        if label_files[lab] & used_takes:
+            provenance.add(lab)
+    partner_pose, partner_lag = _partner_placement(clips, root, headings)
+    counts = Counter(c.terminal for c in clips)
+    thin = {t: int(n) for t, n in sorted(counts.items()) if n < THIN_CLIP_COUNT}
+    grammar_like = any(t in BASKETBALL_TERMINALS for t in counts)
+    missing = [t for t in BASKETBALL_TERMINALS if t not in counts] if grammar_like else []
+    for terminal, n in thin.items():
+        log.warning("thin terminal %s: only %d clip(s)", terminal, n)
+    if missing:
+        log.warning("terminals with no clips: %s", ", ".join(missing))
+    return ActionLibrary(
+        skeleton=skeleton, fps=float(fps), clips=clips, root_positions=root,
+        rotations=rotations, headings=headings, ball_hands=ball,
+        local_path_rows=features.local_path_rows, displacement=features.displacement,
+        heading_change=features.heading_change, boundary_pose=features.boundary_pose,
+        boundary_velocity=features.boundary_velocity, boundary_root=features.boundary_root,
+        transition_cost=cost,
+        provenance=[provenance.rows[name] for name in sorted(provenance.rows)], thin_terminals=thin,
+        missing_terminals=missing, skipped=skipped, joint_weights=weights,
+        partner_pose=partner_pose, partner_lag=partner_lag)

@@ -1,0 +1,288 @@
+"""``synthesize``: diagram + library + grammar -> the most plausible scene found (plan@1).
+
+Steps: load and analyse the diagram (an infeasible one is refused here, before sampling);
+compile the problem; bootstrap every player's parse tree with g_user = 0 (or take the earlier
+plan's structures for ``init``); instantiate clips with the guided proposal; run a short cold
+chain in-process (an incremental update is usually feasible here, without starting worker
+processes); then parallel tempering until a feasible scene has been polished, the time limit
+passes, or the caller cancels. The best sample (fewest violations, then lowest -log P) wins.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from ..errors import SynthesisError
+from .cancel import CancelToken
+from .features import LibraryFeatures
+from .mcmc import Chain, SceneEval, fill_clips, list_terminals
+from .plan import build_plan, init_structures, read_plan
+from .plausibility import Context, build_factors
+from .problem import compile_problem
+from .state import make_player_state
+from .tempering import run_tempering
+from .violations import Tolerances
+from .weights import Weights
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class SynthesisResult:
+    plan: dict
+    violations: list[dict]
+    feasible: bool
+    seconds: float
+    neg_log_p: float
+    stats: dict = field(default_factory=dict)
+
+    def summary(self) -> dict:
+        return {"feasible": self.feasible, "violations": self.violations,
+                "seconds": round(self.seconds, 3), "neg_log_p": round(self.neg_log_p, 4)}
+
+
+_FEATURE_CACHE: "dict[int, tuple[object, LibraryFeatures]]" = {}
+
+
+def library_features(library) -> LibraryFeatures:
+    """Features of a library object, computed once per object (keyed by identity)."""
+    hit = _FEATURE_CACHE.get(id(library))
+    if hit is not None and hit[0] is library:
+        return hit[1]
+    feats = LibraryFeatures(library)
+    _FEATURE_CACHE.clear()
+    _FEATURE_CACHE[id(library)] = (library, feats)
+    return feats
+
+
+def _resolve(diagram, library, grammar):
+    from ..grammar import load_grammar
+    from ..library import load_library
+    from ..tactics import load_diagram
+    library_ref = "library"
+    if isinstance(library, (str, Path)):
+        library_ref = str(library)
+        library = load_library(library)
+    else:
+        library_ref = getattr(library, "source", None) or "library"
+    if isinstance(grammar, (str, Path)):
+        grammar = load_grammar(grammar)
+    if isinstance(diagram, (str, Path, dict)):
+        diagram = load_diagram(diagram)
+    return diagram, library, grammar, str(library_ref)
+
+
+def _bootstrap_player(ctx, grammar, players, i, rng):
+    from ..grammar.bootstrap import bootstrap
+    from ..grammar.pattern import g_user
+    spec = ctx.problem.players[i]
+    pattern = spec.pattern if spec.pattern is not None else ""
+    last = None
+    for _ in range(20):
+        tree = bootstrap(grammar, spec.start_symbol, pattern, rng)
+        tokens = tuple(tree.leaves())
+        missing = [t for t in tokens if not ctx.features.has(t)]
+        if missing:
+            last = missing
+            continue
+        g = g_user(spec.pattern, tokens) if spec.pattern is not None else 0
+        return fill_clips(ctx, players, i, tree, tokens, [-1] * len(tokens), g, rng)
+    raise SynthesisError(f"no action string for {spec.id} avoids terminals without clips "
+                         f"({', '.join(sorted(set(last or [])))})", where=f"player {spec.id}",
+                         hint="add clips of those terminals to the library")
+
+
+def grow_paths(ctx, grammar, chain_rep: frozenset, players: list, i: int, rng):
+    """Greedy start for long drawn paths: duplicate a locomotion token of each path segment
+    until its clips cover the path length (bootstrap strings are the shortest valid ones)."""
+    from .proposals import clip_distribution, sample_index
+    feats = ctx.features
+    spec = ctx.problem.players[i]
+    st = players[i]
+    for j, seg in enumerate(spec.segments):
+        if seg.path is None:
+            continue
+        for _ in range(40):
+            if j < st.anchor_tok.shape[0] and st.anchor_tok[j] < 0:
+                break
+            lo, hi = st.segment_tokens(j)
+            if j < st.anchor_tok.shape[0]:
+                hi -= 1                      # the anchor token itself
+            loco = [k for k in range(lo, hi) if st.tokens[k] in chain_rep]
+            covered = float(np.hypot(*feats.advance[st.clips[lo:hi], :2].T).sum())
+            if not loco or covered >= seg.cum[-1] - 0.4:
+                break
+            k = loco[-1]
+            tokens = st.tokens[:k + 1] + (st.tokens[k],) + st.tokens[k + 1:]
+            tree = grammar.parse(list(tokens), spec.start_symbol)
+            if tree is None:
+                break
+            clips = np.insert(st.clips, k + 1, st.clips[k])
+            tmp_state = make_player_state(spec, feats, tree, tokens, clips, st.g_user, ctx.problem)
+            tmp = list(players)
+            tmp[i] = tmp_state
+            probs = clip_distribution(ctx, tmp, i, k + 1, tokens[k], tmp_state.inst.context(k + 1),
+                                      int(tmp_state.inst.start[k + 1]))
+            clips[k + 1] = feats.table(tokens[k]).index[sample_index(rng, probs)]
+            st = make_player_state(spec, feats, tree, tokens, clips, st.g_user, ctx.problem)
+            players[i] = st
+    return players[i]
+
+
+def _placeholder(ctx, i):
+    """A one-frame stand-in used while players are bootstrapped one after another."""
+    from ..grammar.model import ParseNode
+    spec = ctx.problem.players[i]
+    return make_player_state(spec, ctx.features, ParseNode(spec.start_symbol), (), [], 0)
+
+
+def initial_players(ctx, grammar, rng, init_plan: dict | None = None,
+                    rep: frozenset | None = None) -> tuple[list, int]:
+    """Bootstrapped (or earlier-plan) structures with guided clips; returns (players, reused)."""
+    from ..grammar.pattern import g_user
+    n = len(ctx.problem.players)
+    players = [_placeholder(ctx, i) for i in range(n)]
+    reused = {}
+    if init_plan is not None:
+        reused = init_structures(init_plan, ctx.problem, ctx.features.library, grammar)
+    # offense first (defenders and passers aim at them), then defense
+    order = sorted(range(n), key=lambda i: (ctx.problem.players[i].team != "offense", i))
+    count = 0
+    for i in order:
+        spec = ctx.problem.players[i]
+        if spec.id in reused:
+            tokens, clips, tree = reused[spec.id]
+            g = g_user(spec.pattern, tokens) if spec.pattern is not None else 0
+            if g == 0:
+                players[i] = make_player_state(spec, ctx.features, tree, tokens, clips, 0, ctx.problem)
+                count += 1
+                continue
+        players[i] = _bootstrap_player(ctx, grammar, players, i, rng)
+        if rep is not None:
+            grow_paths(ctx, grammar, rep, players, i, rng)
+    if rep is not None:
+        extend_to_cover(ctx, grammar, rep, players, reused_ids=set(reused), rng=rng)
+    return players, count
+
+
+def extend_to_cover(ctx, grammar, rep, players, reused_ids, rng) -> None:
+    """Greedy start: defenders who stop long before the last event repeat their last list
+    token (guard) until they cover it (bootstrap strings are the shortest valid ones)."""
+    from .problem import EVENT_TERMINALS
+    from .proposals import clip_distribution, sample_index
+    feats = ctx.features
+    ends = [int(st.inst.event_frame[st.anchor_tok[st.anchor_tok >= 0]].max())
+            for st in players if np.any(st.anchor_tok >= 0)]
+    target = (max(ends) if ends else 0) + int(feats.fps)
+    for i, spec in enumerate(ctx.problem.players):
+        st = players[i]
+        if spec.id in reused_ids or spec.team != "defense":
+            continue
+        for _ in range(40):
+            if st.inst.num_frames >= target:
+                break
+            loco = [k for k, t in enumerate(st.tokens) if t in rep and t not in EVENT_TERMINALS]
+            if not loco:
+                break
+            k = loco[-1]
+            tokens = st.tokens[:k + 1] + (st.tokens[k],) + st.tokens[k + 1:]
+            tree = grammar.parse(list(tokens), spec.start_symbol)
+            if tree is None:
+                break
+            clips = np.insert(st.clips, k + 1, st.clips[k])
+            tmp_state = make_player_state(spec, feats, tree, tokens, clips, st.g_user, ctx.problem)
+            tmp = list(players)
+            tmp[i] = tmp_state
+            probs = clip_distribution(ctx, tmp, i, k + 1, tokens[k], tmp_state.inst.context(k + 1),
+                                      int(tmp_state.inst.start[k + 1]))
+            clips[k + 1] = feats.table(tokens[k]).index[sample_index(rng, probs)]
+            st = make_player_state(spec, feats, tree, tokens, clips, st.g_user, ctx.problem)
+            players[i] = st
+
+
+def synthesize(diagram, library, grammar="basketball", *, seed: int = 0,
+               time_limit: float = 10.0, chains: int = 4, init=None,
+               progress: Callable[[dict], None] | None = None,
+               cancel: CancelToken | None = None, weights: Weights | None = None,
+               tolerances: Tolerances | None = None, processes: bool | None = None,
+               ) -> SynthesisResult:
+    """Multi-level MCMC with parallel tempering (see the module docstring)."""
+    started = time.perf_counter()
+    from ..tactics import analyse
+    weights = weights or Weights()
+    tol = tolerances or Tolerances()
+    diagram, library, grammar, library_ref = _resolve(diagram, library, grammar)
+    analysis = analyse(diagram, grammar)          # DiagramError: refused before sampling
+    feats = library_features(library)
+    problem = compile_problem(diagram, analysis, grammar)
+    problem.fps = feats.fps
+    for spec in problem.players:
+        if spec.pattern is not None:
+            need = [sorted(e.symbols) for e in spec.pattern.elements
+                    if not any(feats.has(s) for s in e.symbols)]
+            if need:
+                raise SynthesisError(
+                    f"the library has no clip for {' / '.join(need[0])}, which the diagram "
+                    f"needs", where=f"player {spec.id}",
+                    hint="add labelled clips of that terminal to the library")
+    ctx = Context(problem=problem, features=feats, weights=weights, tol=tol)
+    factors = build_factors(problem, tol)
+    rng = np.random.default_rng([seed, 12345])
+    init_plan = read_plan(init) if init is not None else None
+    players, reused = initial_players(ctx, grammar, rng, init_plan,
+                                      rep=list_terminals(grammar, feats))
+    cold = Chain(ctx, grammar, factors, players, np.random.default_rng([seed, 0]),
+                 temperature=0.5, inner=20)
+    # a short in-process warm-up: enough for most incremental updates
+    warm_rounds = 0
+    stopped_by = ""
+    while warm_rounds < (4 if reused else 1):
+        cold.run(3, should_stop=(lambda: cancel is not None and cancel.cancelled))
+        warm_rounds += 1
+        if cold.best_key[0] == 0 or (cancel is not None and cancel.cancelled):
+            break
+        if time.perf_counter() - started > time_limit:
+            break
+    if cold.best_key[0] == 0 and reused:
+        cold.run(3)
+        best_players, best_key = cold.best_players, cold.best_key
+        stats = {"rounds": warm_rounds, "iterations": cold.stats.qi_proposed,
+                 "acceptance": [cold.stats.acceptance()], "stopped_by": "feasible"}
+    elif (cancel is not None and cancel.cancelled) or time.perf_counter() - started > time_limit:
+        best_players, best_key = cold.best_players, cold.best_key
+        stats = {"rounds": warm_rounds, "iterations": cold.stats.qi_proposed,
+                 "acceptance": [cold.stats.acceptance()],
+                 "stopped_by": "cancelled" if cancel is not None and cancel.cancelled
+                 else "time limit"}
+    else:
+        res = run_tempering(ctx, grammar, factors, players, seed=seed, chains=max(1, chains),
+                            time_limit=time_limit, started=started, cancel=cancel,
+                            progress=progress, first=cold, processes=processes)
+        best_players, best_key = res.best_players, res.best_key
+        stats = {"rounds": res.rounds + warm_rounds,
+                 "iterations": res.iterations + cold.stats.qi_proposed,
+                 "acceptance": res.acceptance, "swaps": [res.swaps_accepted, res.swaps_proposed],
+                 "history": res.history, "stopped_by": res.stopped_by}
+    final = SceneEval(ctx, factors, best_players)
+    table = [v.to_json() for v in final.report()]
+    feasible = len(table) == 0
+    seconds = time.perf_counter() - started
+    if not feasible:
+        log.warning("no scene without violations within %.1f s; returning the best with %d "
+                    "violation(s)", time_limit, len(table))
+    plan = build_plan(problem, feats, best_players, seed=seed, library_ref=library_ref,
+                      terms=final.term_totals(), neg_log_p=final.energy, violations=table,
+                      feasible=feasible, weights=weights.to_dict(), tolerances=tol.to_dict(),
+                      grammar_name=getattr(grammar, "name", "grammar"), library=library)
+    stats["seconds_to_best"] = seconds
+    stats["reused_players"] = reused
+    return SynthesisResult(plan=plan, violations=table, feasible=feasible,
+                           seconds=time.perf_counter() - started, neg_log_p=final.energy,
+                           stats=stats)

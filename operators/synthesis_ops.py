@@ -1,0 +1,289 @@
+"""Synthesize / Update / Cancel / Bake play: the sketch or a diagram file -> an animated play.
+
+Synthesize reads the Tactics board (G's ``grease_pencil.read_diagram``) or a diagram file on
+the main thread, runs F's ``synthesize`` in a worker thread (``blender_io.synthesis_job``,
+which never touches bpy) and polls it from a modal timer: progress goes to the status bar and
+the panel, Esc or the panel's Cancel button stops it. The result is applied on the main thread
+in the operator's one undo step; a failed or cancelled run changes nothing. In background mode
+(no event loop, no timers) ``execute`` runs the same job and waits for it.
+
+Update re-synthesises from the plan stored in the scene by the last run (``init=``), so an edit
+of the sketch keeps what still fits.
+"""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+import bpy
+
+from ..blender_io import nla, play as play_mod
+from ..blender_io.synthesis_job import JobInputs, SynthesisJob
+from ..motion_grammar_addon.errors import MotionGrammarError
+
+log = logging.getLogger(__name__)
+
+
+class MOTIONGRAMMAR_PG_synthesis(bpy.types.PropertyGroup):
+    """Synthesis settings and the live status of a run (shown by the panel)."""
+
+    source: bpy.props.EnumProperty(
+        name="Source", items=[('SKETCH', "Sketch", "The Tactics Grease Pencil board"),
+                              ('FILE', "Diagram file", "A diagram@1 JSON file")],
+        default='SKETCH')
+    diagram_file: bpy.props.StringProperty(name="Diagram", subtype='FILE_PATH')
+    library_file: bpy.props.StringProperty(
+        name="Library", subtype='FILE_PATH',
+        description="Action library (.mglib); empty: the scene's library, else the shipped one")
+    chains: bpy.props.IntProperty(name="Chains", default=4, min=1, max=16,
+                                  description="Parallel tempering chains")
+    time_limit: bpy.props.FloatProperty(name="Time limit", default=10.0, min=0.5, max=600.0,
+                                        unit='TIME_ABSOLUTE', subtype='TIME_ABSOLUTE')
+    seed: bpy.props.IntProperty(name="Seed", default=0, min=0)
+    running: bpy.props.BoolProperty(default=False, options={'SKIP_SAVE'})
+    cancel_requested: bpy.props.BoolProperty(default=False, options={'SKIP_SAVE'})
+    iteration: bpy.props.IntProperty(default=0, options={'SKIP_SAVE'})
+    best_neg_log_p: bpy.props.FloatProperty(default=0.0, options={'SKIP_SAVE'})
+    elapsed: bpy.props.FloatProperty(default=0.0, options={'SKIP_SAVE'})
+    status: bpy.props.StringProperty(default="")
+    last_feasible: bpy.props.BoolProperty(default=False)
+    last_violations: bpy.props.IntProperty(default=0)
+
+
+def settings(context) -> MOTIONGRAMMAR_PG_synthesis:
+    return context.scene.mg_synthesis
+
+
+def _library(context, props):
+    from ..motion_grammar_addon.library import default_library_path, load_library
+    if props.library_file:
+        return load_library(Path(bpy.path.abspath(props.library_file)))
+    try:
+        from ..blender_io import library_store
+        if library_store.props(context.scene).library_file:
+            return library_store.engine_library(context.scene)
+    except (ImportError, AttributeError):
+        pass
+    return load_library(default_library_path())
+
+
+def _diagram(context, props):
+    """The diagram to synthesise, read on the main thread; MotionGrammarError when unusable."""
+    from ..motion_grammar_addon.errors import DiagramError
+    if props.source == 'FILE':
+        if not props.diagram_file:
+            raise DiagramError("no diagram file chosen", where="Synthesis panel",
+                               hint="pick a diagram@1 .json file or switch Source to Sketch")
+        from ..motion_grammar_addon.tactics import load_diagram
+        return load_diagram(Path(bpy.path.abspath(props.diagram_file)))
+    from ..blender_io import grease_pencil
+    read = grease_pencil.read_diagram(scene=context.scene)
+    if not read.ok:
+        problems = [p.message for p in read.problems] or ["the sketch has no players"]
+        raise DiagramError("the Tactics sketch cannot be synthesised", where="Tactics board",
+                           problems=problems, hint=problems[0])
+    return read.diagram
+
+
+def job_inputs(context, *, update: bool) -> JobInputs:
+    props = settings(context)
+    init = None
+    if update:
+        init = nla.stored_plan(context.scene)
+        if init is None:
+            raise MotionGrammarError("there is no earlier plan in this scene",
+                                     where="Update", hint="press Synthesize first")
+    return JobInputs(diagram=_diagram(context, props), library=_library(context, props),
+                     seed=props.seed, time_limit=props.time_limit, chains=props.chains,
+                     init=init)
+
+
+def apply_result(context, job: SynthesisJob) -> str:
+    """Build the play of a finished job (main thread). Returns a one-line summary."""
+    from ..motion_grammar_addon.scene.poses import player_motions
+    result = job.result
+    plan = result.plan
+    motions = player_motions(plan, job.inputs.library)   # engine-side checks before any bpy write
+    play_mod.ensure_court(context.scene)
+    nla.apply_plan(plan, job.inputs.library, scene=context.scene, motions=motions)
+    props = settings(context)
+    props.last_feasible = bool(result.feasible)
+    props.last_violations = len(result.violations)
+    return (f"{nla.play_name(plan)}: {len(plan['players'])} players, {plan['frame_count']} "
+            f"frames, -log P {result.neg_log_p:.1f}, "
+            f"{'feasible' if result.feasible else f'{len(result.violations)} violation(s)'}")
+
+
+def _report_error(op, exc: BaseException) -> None:
+    problems = getattr(exc, "problems", None) or []
+    op.report({'ERROR'}, str(exc))
+    for p in problems:
+        op.report({'ERROR'}, p)
+
+
+class _SynthesisBase:
+    bl_options = {'REGISTER', 'UNDO'}
+    _update = False
+
+    @classmethod
+    def poll(cls, context):
+        return context.scene is not None and not settings(context).running
+
+    def _set_status(self, context, text: str | None) -> None:
+        props = settings(context)
+        props.status = text or ""
+        if context.workspace is not None:
+            context.workspace.status_text_set(text)
+        for area in (context.screen.areas if context.screen else []):
+            area.tag_redraw()
+
+    def _start(self, context) -> SynthesisJob | None:
+        try:
+            inputs = job_inputs(context, update=self._update)
+        except MotionGrammarError as exc:
+            _report_error(self, exc)
+            return None
+        props = settings(context)
+        props.cancel_requested = False
+        props.iteration, props.elapsed, props.best_neg_log_p = 0, 0.0, 0.0
+        return SynthesisJob(inputs).start()
+
+    def _finish(self, context, job: SynthesisJob) -> set[str]:
+        props = settings(context)
+        props.running = False
+        props.elapsed = job.progress.elapsed
+        if job.state == "cancelled":
+            self._set_status(context, None)
+            props.status = "Cancelled: the scene was not changed"
+            self.report({'WARNING'}, props.status)
+            return {'CANCELLED'}
+        if job.state == "failed":
+            self._set_status(context, None)
+            props.status = f"Failed: {job.error}"
+            _report_error(self, job.error)
+            if not isinstance(job.error, MotionGrammarError):
+                log.error("synthesis failed", exc_info=job.error)
+            return {'CANCELLED'}
+        try:
+            summary = apply_result(context, job)
+        except MotionGrammarError as exc:
+            self._set_status(context, None)
+            props.status = f"Failed: {exc}"
+            _report_error(self, exc)
+            return {'CANCELLED'}
+        self._set_status(context, None)
+        props.status = summary
+        self.report({'INFO'}, summary)
+        return {'FINISHED'}
+
+    # background mode, scripts and Python calls: run and wait
+    def execute(self, context):
+        job = self._start(context)
+        if job is None:
+            return {'CANCELLED'}
+        settings(context).running = True
+        job.wait()
+        return self._finish(context, job)
+
+    # interactive: worker thread + modal timer
+    def invoke(self, context, event):
+        if bpy.app.background or context.window is None:
+            return self.execute(context)
+        job = self._start(context)
+        if job is None:
+            return {'CANCELLED'}
+        self._job = job
+        settings(context).running = True
+        wm = context.window_manager
+        self._timer = wm.event_timer_add(0.2, window=context.window)
+        wm.modal_handler_add(self)
+        self._set_status(context, "Motion Grammar: synthesising... (Esc to cancel)")
+        return {'RUNNING_MODAL'}
+
+    def modal(self, context, event):
+        job: SynthesisJob = self._job
+        props = settings(context)
+        if event.type == 'ESC' or props.cancel_requested:
+            job.cancel()
+        if event.type != 'TIMER' and not job.cancel_token.cancelled:
+            return {'PASS_THROUGH'}
+        state = job.poll()
+        p = job.progress
+        props.iteration = p.iteration
+        props.elapsed = p.elapsed
+        if p.best_neg_log_p is not None:
+            props.best_neg_log_p = p.best_neg_log_p
+        if state == "running":
+            best = "-" if p.best_neg_log_p is None else f"{p.best_neg_log_p:.1f}"
+            self._set_status(context, f"Motion Grammar: iteration {p.iteration}, best -log P "
+                                      f"{best}, {p.elapsed:.1f} s (Esc to cancel)")
+            return {'RUNNING_MODAL'} if not job.cancel_token.cancelled else {'RUNNING_MODAL'}
+        context.window_manager.event_timer_remove(self._timer)
+        return self._finish(context, job)
+
+
+class MOTIONGRAMMAR_OT_synthesize(_SynthesisBase, bpy.types.Operator):
+    """Synthesise a play from the Tactics sketch (or a diagram file) and animate it"""
+
+    bl_idname = "motion_grammar.synthesize"
+    bl_label = "Synthesize"
+
+
+class MOTIONGRAMMAR_OT_synthesize_update(_SynthesisBase, bpy.types.Operator):
+    """Re-synthesise after editing the sketch, starting from the last plan of this scene"""
+
+    bl_idname = "motion_grammar.synthesize_update"
+    bl_label = "Update"
+    _update = True
+
+
+class MOTIONGRAMMAR_OT_synthesize_cancel(bpy.types.Operator):
+    """Stop the running synthesis; the scene stays as it was"""
+
+    bl_idname = "motion_grammar.synthesize_cancel"
+    bl_label = "Cancel synthesis"
+
+    @classmethod
+    def poll(cls, context):
+        return context.scene is not None and settings(context).running
+
+    def execute(self, context):
+        settings(context).cancel_requested = True
+        return {'FINISHED'}
+
+
+class MOTIONGRAMMAR_OT_bake_play(bpy.types.Operator):
+    """Bake every character's NLA stack of the last play into one action (for FBX/glTF export)"""
+
+    bl_idname = "motion_grammar.bake_play"
+    bl_label = "Bake play"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    @classmethod
+    def poll(cls, context):
+        return context.scene is not None and nla.stored_plan(context.scene) is not None
+
+    def execute(self, context):
+        plan = nla.stored_plan(context.scene)
+        try:
+            baked = nla.bake_play(nla.play_name(plan), context.scene)
+        except ValueError as exc:
+            self.report({'ERROR'}, str(exc))
+            return {'CANCELLED'}
+        self.report({'INFO'}, f"baked {len(baked)} characters: {', '.join(baked.values())}")
+        return {'FINISHED'}
+
+
+classes = (MOTIONGRAMMAR_PG_synthesis, MOTIONGRAMMAR_OT_synthesize,
+           MOTIONGRAMMAR_OT_synthesize_update, MOTIONGRAMMAR_OT_synthesize_cancel,
+           MOTIONGRAMMAR_OT_bake_play)
+
+
+def register() -> None:
+    bpy.types.Scene.mg_synthesis = bpy.props.PointerProperty(type=MOTIONGRAMMAR_PG_synthesis)
+
+
+def unregister() -> None:
+    if hasattr(bpy.types.Scene, "mg_synthesis"):
+        del bpy.types.Scene.mg_synthesis

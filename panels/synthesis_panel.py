@@ -1,0 +1,54 @@
+"""Sidebar tab "Motion Grammar" > Synthesis: source, settings, progress, Cancel, Bake.
+
+Drawing only; ``operators.synthesis_ops`` does the work. ``status_lines`` is a plain function
+so what the panel shows can be tested without drawing (panels never draw headless).
+"""
+
+from __future__ import annotations
+
+import bpy
+
+from ..operators import synthesis_ops
+
+CATEGORY = "Motion Grammar"
+
+
+def status_lines(props) -> list[str]:
+    """The progress / result lines the panel shows for ``scene.mg_synthesis``."""
+    if props.running:
+        return [f"Iteration {props.iteration}", f"Best -log P {props.best_neg_log_p:.1f}",
+                f"Elapsed {props.elapsed:.1f} s"]
+    return [props.status] if props.status else []
+
+
+class MOTIONGRAMMAR_PT_synthesis(bpy.types.Panel):
+    bl_idname = "MOTIONGRAMMAR_PT_synthesis"
+    bl_label = "Synthesis"
+    bl_space_type = 'VIEW_3D'
+    bl_region_type = 'UI'
+    bl_category = CATEGORY
+
+    def draw(self, context):
+        layout = self.layout
+        props = synthesis_ops.settings(context)
+        layout.prop(props, "source", expand=True)
+        if props.source == 'FILE':
+            layout.prop(props, "diagram_file")
+        layout.prop(props, "library_file")
+        col = layout.column(align=True)
+        col.prop(props, "chains")
+        col.prop(props, "time_limit")
+        col.prop(props, "seed")
+        row = layout.row(align=True)
+        row.enabled = not props.running
+        row.operator("motion_grammar.synthesize", icon='PLAY')
+        row.operator("motion_grammar.synthesize_update", icon='FILE_REFRESH')
+        box = layout.box()
+        for line in status_lines(props):
+            box.label(text=line)
+        if props.running:
+            box.operator("motion_grammar.synthesize_cancel", icon='CANCEL', text="Cancel")
+        layout.operator("motion_grammar.bake_play", icon='ACTION')
+
+
+classes = (MOTIONGRAMMAR_PT_synthesis,)
