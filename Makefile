@@ -32,6 +32,10 @@ TIMEOUT_BLENDER ?= 1200
 TIMEOUT_DEMO    ?= 900
 PYTEST_ARGS     ?= -q
 
+# bpy wheels exist for CPython 3.11 only
+CHECK_PY311 = $(PYTHON_SYS) -c 'import sys; sys.exit(sys.version_info[:2] != (3, 11))' \
+              || { echo "bpy needs Python 3.11: run make PYTHON_SYS=/path/to/python3.11"; exit 1; }
+
 DEB_PACKAGES := libx11-6 libxrender1 libxfixes3 libxi6 libxkbcommon0 \
                 libegl1 libegl-mesa0 libgl1-mesa-dri libgbm1
 
@@ -60,12 +64,12 @@ system-deps:
 	fi
 
 $(STAMP45): requirements/blender45.txt
-	@test -x $(PY45) || $(PYTHON_SYS) -m venv $(VENV45)
+	@test -x $(PY45) || { $(CHECK_PY311) && $(PYTHON_SYS) -m venv $(VENV45); }
 	$(PY45) -m pip install --disable-pip-version-check -q -r requirements/blender45.txt
 	@touch $@
 
 $(STAMP50): requirements/blender50.txt
-	@test -x $(PY50) || $(PYTHON_SYS) -m venv $(VENV50)
+	@test -x $(PY50) || { $(CHECK_PY311) && $(PYTHON_SYS) -m venv $(VENV50); }
 	$(PY50) -m pip install --disable-pip-version-check -q -r requirements/blender50.txt
 	@touch $@
 

@@ -2,8 +2,9 @@
 
 Two comparisons over the same files (default: every BVH in ../shared/mocap):
 
-1. values: ``read_bvh`` (full Motion: parse, validate, Euler -> quaternions) against a naive
-   per-line parse that only splits each MOTION line and calls ``float`` per value;
+1. values: a naive per-line parse that only splits each MOTION line and calls ``float`` per
+   value, against our whole ``read_bvh`` (parse, validate, Euler -> quaternions) and against
+   our reader's value parse alone (same work as the baseline);
 2. full reader (first ``--full-limit`` files): against a naive importer that also converts
    every joint of every frame to a quaternion in a Python loop, as pure-Python BVH importers do.
 
@@ -25,9 +26,17 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from motion_grammar_addon.motion import read_bvh  # noqa: E402
-from motion_grammar_addon.motion.bvh import read_bvh_skeleton  # noqa: E402
+from motion_grammar_addon.motion.bvh import (_Header, _parse_motion_block,  # noqa: E402
+                                             read_bvh_skeleton)
 
 log = logging.getLogger("bench_bvh")
+
+
+def ours_values(path: Path) -> np.ndarray:
+    """Our reader up to the ``(frames, channels)`` value array (no quaternion conversion)."""
+    header = _Header(path.read_bytes(), str(path))
+    return _parse_motion_block(header.body, header.first_frame_line, header.frames,
+                               header.skeleton.num_channels, str(path), header.frames_line)
 
 
 def naive_read(path: Path) -> np.ndarray:
@@ -135,11 +144,14 @@ def main(argv: list[str] | None = None) -> int:
     for path in files[:: max(1, len(files) // 8)]:
         assert read_bvh(path).num_frames == naive_read(path).shape[0]
     ours_s, naive_s = time_pair(read_bvh, naive_read, files, args.repeat)
+    values_s, naive2_s = time_pair(ours_values, naive_read, files, args.repeat)
     log.info("files %d, %.1f MB, %d frames", len(files), size_mb, frames)
     log.info("ours (read_bvh, full Motion): %.3f s  %.1f MB/s  %.0f frames/s",
              ours_s, size_mb / ours_s, frames / ours_s)
     log.info("naive per-line float() parse: %.3f s  %.1f MB/s", naive_s, size_mb / naive_s)
-    log.info("ratio naive/ours (values): %.1fx", naive_s / ours_s)
+    log.info("ratio naive values parse / our full read_bvh: %.1fx", naive_s / ours_s)
+    log.info("values only: ours %.3f s, naive %.3f s, ratio %.1fx", values_s, naive2_s,
+             naive2_s / values_s)
     subset = files[:: max(1, len(files) // max(1, args.full_limit))][: args.full_limit]
     sub_mb = sum(p.stat().st_size for p in subset) / 1e6
     sub_ours, sub_naive = time_pair(read_bvh, naive_full_read, subset, 1)

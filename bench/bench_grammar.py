@@ -55,9 +55,12 @@ def main() -> None:
     for what, tokens in lists.items():
         med, worst = timed(lambda t=tokens: g.parse(t, "S_A"), 5)
         cpu, _ = timed(lambda t=tokens: g.parse(t, "S_A"), 5, time.process_time)
-        print(f"own Earley parse+tree, {what} (long right recursion, quadratic without Leo's "
-              f"optimisation): median {med * 1e3:.2f} ms wall, {cpu * 1e3:.2f} ms CPU, "
+        print(f"own Earley parse+tree, {what} (long right recursion: Leo's "
+              f"optimisation keeps it linear): median {med * 1e3:.2f} ms wall, {cpu * 1e3:.2f} ms CPU, "
               f"worst {worst * 1e3:.2f} ms wall")
+    long = ["run"] * 1000 + ["catch"] + ["dribble"] * 1000 + ["shoot"]
+    cpu, _ = timed(lambda: g.parse(long, "S_A"), 3, time.process_time)
+    print(f"own Earley parse+tree, 2002 symbols: {cpu * 1e3:.1f} ms CPU")
     rec = statistics.median(timed(lambda s=s: g.recognises(s, "S_A"), 5)[0] for s in strings)
     print(f"own Earley recognise, 100 symbols: median {rec * 1e3:.2f} ms")
     try:
@@ -69,8 +72,12 @@ def main() -> None:
         parser = nltk.parse.EarleyChartParser(CFG(Nonterminal("S_A"), prods))
         theirs = statistics.median(
             timed(lambda s=s: next(iter(parser.parse(s))), 3)[0] for s in strings)
-        print(f"nltk EarleyChartParser, 100 symbols: median {theirs * 1e3:.2f} ms; "
-              f"ratio nltk/own = {theirs / ours_med:.1f}x")
+        theirs_cpu = statistics.median(
+            timed(lambda s=s: next(iter(parser.parse(s))), 3, time.process_time)[0]
+            for s in strings)
+        print(f"nltk EarleyChartParser, 100 symbols: median {theirs * 1e3:.2f} ms wall "
+              f"({theirs_cpu * 1e3:.2f} ms CPU); ratio nltk/own = {theirs / ours_med:.1f}x wall, "
+              f"{theirs_cpu / ours_cpu:.1f}x CPU")
     except ImportError:
         print("nltk not installed: no baseline")
     sug = statistics.median(timed(lambda s=s: g.suggest(s[:60], "S_A"), 5)[0] for s in strings)

@@ -105,13 +105,13 @@ def _labelled_takes(snu: Path, limit: int | None) -> tuple[Path, list[Path]]:
     return root, files
 
 
-def _phases(folder: Path) -> None:
-    """Where our folder import spends its time (engine build, Actions, library file)."""
+def _phases(label: str, entries: list[tuple[str, str, str]]) -> None:
+    """Where our import spends its time (engine build, Actions, library file)."""
     from motion_grammar.blender_io import library_store
 
     bpy.ops.wm.read_homefile(use_empty=True)
     scene = bpy.context.scene
-    library_store.add_sources(scene, [('FOLDER', str(folder), "")])
+    library_store.add_sources(scene, entries)
     t0 = time.perf_counter()
     library = library_store.build_engine_library(scene)
     t1 = time.perf_counter()
@@ -119,7 +119,7 @@ def _phases(folder: Path) -> None:
     t2 = time.perf_counter()
     library.save(Path(tempfile.mkdtemp(prefix="mg_bench_lib_")) / "lib.mglib")
     t3 = time.perf_counter()
-    print(f"phases of the snu folder import: engine build {t1 - t0:.2f} s, "
+    print(f"phases of {label}: engine build {t1 - t0:.2f} s, "
           f"Blender Actions {t2 - t1:.2f} s ({library.num_clips} clips, "
           f"{library.num_frames} frames), .mglib save {t3 - t2:.2f} s")
 
@@ -141,11 +141,16 @@ def main() -> int:
                      lambda: _blender(snu_files, DATASETS["snu"][1])))
         for name in ("cmu16", "cmu_mb2", "snu"):
             folder, scale = DATASETS[name]
-            files = [f for f in sorted(folder.glob("*.bvh")) if f.name != "t_pose.bvh"]
+            pattern = "06_*.bvh" if name == "cmu_mb2" else "*.bvh"   # one skeleton per library
+            files = [f for f in sorted(folder.glob(pattern)) if f.name != "t_pose.bvh"]
             files = files[: args.files_per_set]
             rows.append((f"{name} files", len(files), _frames(files),
                          lambda files=files: _ours_files(files),
                          lambda files=files, scale=scale: _blender(files, scale)))
+        # warm-up: first calls import modules and compile caches on both sides
+        warm = [sorted(DATASETS["cmu16"][0].glob("*.bvh"))[0]]
+        _ours_files(warm)
+        _blender(warm, DATASETS["cmu16"][1])
         print(f"{'import':16} {'files':>5} {'frames':>7} {'ours s':>8} {'blender s':>10} {'ratio':>7}")
         total_ours = total_blender = 0.0
         for label, count, frames, ours_fn, theirs_fn in rows:
@@ -160,7 +165,9 @@ def main() -> int:
             print(f"{label:16} {count:5d} {frames:7d} {ours:8.2f} {theirs:10.2f} {theirs / ours:6.1f}x")
         print(f"RATIO blender/ours = {total_blender / total_ours:.1f} "
               f"(ours {total_ours:.2f} s, blender {total_blender:.2f} s)")
-        _phases(snu_root)
+        _phases("the snu .lab folder", [('FOLDER', str(snu_root), "")])
+        snu_files = [f for f in sorted(DATASETS["snu"][0].glob("s_*.bvh"))][: args.files_per_set]
+        _phases("the snu files", [('FILE', str(f), "walk") for f in snu_files])
     finally:
         addon.unregister()
     return 0

@@ -62,7 +62,7 @@ def bench_plan(library, characters: int, frames: int) -> dict:
             "frame_count": frames, "players": players, "events": []}
 
 
-def naive_write(skeleton, root, rot, name, rest, actions_mod):
+def naive_write(skeleton, root, rot, name, rest, actions_mod, options=frozenset({'FAST'})):
     """Same keys as ``actions.write_action`` but one ``keyframe_points.insert`` per key."""
     ch = actions_mod.pose_channels(skeleton, root, rot, None, rest)
     action = bpy.data.actions.new(name)
@@ -77,7 +77,7 @@ def naive_write(skeleton, root, rot, name, rest, actions_mod):
         for path, index, values in curves:
             fc = bag.fcurves.new(path, index=index)
             for f in range(n):
-                fc.keyframe_points.insert(1 + f, float(values[f]), options={'FAST'})
+                fc.keyframe_points.insert(1 + f, float(values[f]), options=set(options))
     return action, slot
 
 
@@ -122,20 +122,21 @@ def main() -> int:
           f"{keys_per_char * args.characters} keys: {t_bulk:.3f} s  (goal <= 2 s)")
 
     naive_n = max(1, min(args.naive_characters, args.characters))
-    t = time.perf_counter()
-    for pid in list(motions)[:naive_n]:
-        m = motions[pid]
-        for k, inst in enumerate(m.instances):
-            s = inst.start
-            e = (m.instances[k + 1].start - 1) if k + 1 < len(m.instances) else args.frames - 1
-            naive_write(library.skeleton, m.root_positions[s:e + 1], m.rotations[s:e + 1],
-                        f"naive {pid} {k}", rest, actions)
-    t_naive = time.perf_counter() - t
-    per_char_naive = t_naive / naive_n
     per_char_bulk = t_bulk / args.characters
-    print(f"NLA naive per-key insert: {naive_n} characters in {t_naive:.3f} s -> "
-          f"{per_char_naive * args.characters:.2f} s for {args.characters} (extrapolated)")
-    print(f"ratio naive / bulk per character: {per_char_naive / per_char_bulk:.1f}x")
+    for label, options in (("keyframe_points.insert FAST", {'FAST'}),
+                           ("keyframe_points.insert (default options)", set())):
+        t = time.perf_counter()
+        for pid in list(motions)[:naive_n]:
+            m = motions[pid]
+            for k, inst in enumerate(m.instances):
+                s = inst.start
+                e = (m.instances[k + 1].start - 1) if k + 1 < len(m.instances) else args.frames - 1
+                naive_write(library.skeleton, m.root_positions[s:e + 1], m.rotations[s:e + 1],
+                            f"naive {pid} {k}", rest, actions, options)
+        per_char_naive = (time.perf_counter() - t) / naive_n
+        print(f"NLA naive per-key, {label}: {naive_n} characters measured -> "
+              f"{per_char_naive * args.characters:.2f} s for {args.characters} (extrapolated); "
+              f"naive / bulk = {per_char_naive / per_char_bulk:.1f}x")
 
     if not args.no_render:
         play = importlib.import_module(f"{PACKAGE}.blender_io.play")

@@ -124,6 +124,20 @@ def write_action(skeleton, root_positions: np.ndarray, rotations: np.ndarray, na
     already sorted, and LINEAR/CONSTANT keys need no handles, so no ``FCurve.update()``.
     """
     channels = pose_channels(skeleton, root_positions, rotations, joint_translations, frames)
+    return write_channels(skeleton, channels, name, frame_start=frame_start,
+                          interpolation=interpolation, slot_name=slot_name)
+
+
+def slice_channels(channels: PoseChannels, rows: slice) -> PoseChannels:
+    """Frames ``rows`` of pose channels computed once for many clips (one numpy pass)."""
+    return PoseChannels(quaternions=channels.quaternions[rows],
+                        locations=channels.locations[rows], moving=channels.moving)
+
+
+def write_channels(skeleton, channels: PoseChannels, name: str, *, frame_start: int = 1,
+                   interpolation: str = "LINEAR", slot_name: str = "Motion",
+                   signature: str | None = None):
+    """``write_action`` for pose channels that are already converted (see ``pose_channels``)."""
     num_frames = channels.quaternions.shape[0]
     specs, values = _curve_table(skeleton, channels)
     co = np.empty((len(specs), num_frames, 2), dtype=np.float32)
@@ -149,7 +163,7 @@ def write_action(skeleton, root_positions: np.ndarray, rotations: np.ndarray, na
         kps.foreach_set("interpolation", interp)
         if bezier:
             fc.update()
-    action["mg_skeleton_signature"] = armature_mod.skeleton_signature(skeleton)
+    action["mg_skeleton_signature"] = signature or armature_mod.skeleton_signature(skeleton)
     return action, slot
 
 

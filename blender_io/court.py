@@ -251,6 +251,7 @@ def _mesh_object(collection, name: str, part: str, verts, faces, material, z: fl
     mesh.materials.append(material)
     obj = bpy.data.objects.new(name, mesh)
     obj[PART_PROP] = part
+    obj.hide_select = True          # clicks while sketching go to the board, not the floor
     collection.objects.link(obj)
     return obj
 

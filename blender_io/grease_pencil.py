@@ -57,6 +57,7 @@ NAME_PROP = "mg_diagram_name"      # on the Tactics object: the diagram name
 STEPS_PROP = "mg_use_steps"        # on the Tactics object: write 'step' keys when reading
 DECOR_ATTR = "mg_decor"            # curve attribute: arrowheads / T bars drawn by the importer
 VERTEX_ATTR = "mg_vertex"          # point attribute: path corners written by the importer
+NO_STEP_ATTR = "mg_no_step"        # curve attribute: the imported element had no 'step' key
 STEP_LAYER_RE = re.compile(r"^\s*step\s*(\d+)\s*$", re.IGNORECASE)
 
 PLAYER_KINDS = ("offense", "defense")
@@ -114,6 +115,7 @@ class RawStroke:
     cyclic: bool = False
     decor: bool = False
     vertices: np.ndarray | None = None  # (K, 2) flagged corners, or None
+    no_step: bool = False               # imported from an element without 'step'
 
 
 @dataclass
@@ -140,12 +142,18 @@ def polyline_length(points: np.ndarray) -> float:
 
 def resample(points: np.ndarray, spacing: float) -> np.ndarray:
     """Points every ``spacing`` metres along a polyline, keeping its corners."""
-    out = [points[0]]
+    return resample_with_corners(points, spacing)[0]
+
+
+def resample_with_corners(points: np.ndarray, spacing: float) -> tuple[np.ndarray, list[int]]:
+    """``resample`` plus the index of each original corner in the result."""
+    out, corners = [points[0]], [0]
     for a, b in zip(points[:-1], points[1:]):
         n = max(1, int(math.ceil(np.linalg.norm(b - a) / spacing)))
         t = np.linspace(0.0, 1.0, n + 1)[1:, None]
         out.extend(a + (b - a) * t)
-    return np.asarray(out)
+        corners.append(len(out) - 1)
+    return np.asarray(out), corners
 
 
 def fit_circle(points: np.ndarray) -> tuple[np.ndarray, float, float, float]:
@@ -341,6 +349,12 @@ def ensure_tactics_object(scene: bpy.types.Scene | None = None):
     if not any(STEP_LAYER_RE.match(layer.name) for layer in gp.layers):
         ensure_step_layer(obj, 1)
     if not any(m.type == 'GREASE_PENCIL_DASH' for m in obj.modifiers):
+        # dash lengths count points: resample passes first so a fast or slow hand (sparse or
+        # dense points) gets the same 32 cm dashes and 24 cm gaps
+        even = obj.modifiers.new("Pass spacing", 'GREASE_PENCIL_SIMPLIFY')
+        even.mode = 'SAMPLE'
+        even.length = SAMPLE_SPACING
+        even.material_filter = _material("pass")
         dash = obj.modifiers.new("Pass dashes", 'GREASE_PENCIL_DASH')
         dash.material_filter = _material("pass")
         if len(dash.segments):
@@ -426,6 +440,7 @@ def read_strokes(obj) -> list[RawStroke]:
         offsets = np.zeros(len(drawing.curve_offsets), dtype=np.int64)
         drawing.curve_offsets.foreach_get("value", offsets)
         decor = _int_attr(drawing, DECOR_ATTR, 'CURVE')
+        no_step = _int_attr(drawing, NO_STEP_ATTR, 'CURVE')
         vertex = _int_attr(drawing, VERTEX_ATTR, 'POINT')
         for i, stroke in enumerate(drawing.strokes):
             a, b = int(offsets[i]), int(offsets[i + 1])
@@ -439,7 +454,8 @@ def read_strokes(obj) -> list[RawStroke]:
             strokes.append(RawStroke(
                 ref=StrokeRef(layer.name, i), step=step, kind=kind,
                 points=world[a:b, :2].copy(), cyclic=bool(stroke.cyclic),
-                decor=bool(decor[i]) if decor is not None else False, vertices=flagged))
+                decor=bool(decor[i]) if decor is not None else False, vertices=flagged,
+                no_step=bool(no_step[i]) if no_step is not None else False))
     return strokes
 
 
@@ -548,18 +564,17 @@ def strokes_to_dict(strokes: list[RawStroke], labels, *, name: str = "",
     ids: dict[int, str] = {}
     meta: dict[int, Any] = {}
     id_re = re.compile(r"^[A-Za-z0-9_-]{1,16}$")
-    for text, at, label_obj in label_list:
-        if not id_re.match(text):
+    pairs = sorted((float(np.linalg.norm(centre - at)), k, j)
+                   for j, (text, at, _) in enumerate(label_list) if id_re.match(text)
+                   for k, (_, centre) in enumerate(circles))
+    used_labels: set[int] = set()
+    for dist, k, j in pairs:                  # closest label-circle pairs first
+        text, _, label_obj = label_list[j]
+        if dist > 1.2 or k in ids or j in used_labels or text in taken:
             continue
-        best, best_d = None, 1.2
-        for k, (s, centre) in enumerate(circles):
-            d = float(np.linalg.norm(centre - at))
-            if k not in ids and d < best_d:
-                best, best_d = k, d
-        if best is not None and text not in taken:
-            ids[best] = text
-            meta[best] = label_obj
-            taken.add(text)
+        ids[k], meta[k] = text, label_obj
+        used_labels.add(j)
+        taken.add(text)
     for team, prefix in (("offense", "A"), ("defense", "D")):
         rest = [k for k, (s, c) in enumerate(circles) if s.kind == team and k not in ids]
         rest.sort(key=lambda k: _reading_order_key(circles[k][1]))
@@ -660,7 +675,7 @@ def strokes_to_dict(strokes: list[RawStroke], labels, *, name: str = "",
                 continue
             item["player"] = pid
             last_end[s.kind] = (end, _end_direction(s.points))
-        if use_steps:
+        if use_steps and not s.no_step:
             item["step"] = s.step
         element_strokes[len(elements)] = s.ref
         elements.append(item)
@@ -744,7 +759,8 @@ def _ensure_attr(drawing, name: str, domain: str):
 
 
 def _add_stroke(drawing, points: np.ndarray, material_index: int, *, cyclic: bool = False,
-                decor: bool = False, corners: list[int] | None = None, z: float = 0.0) -> None:
+                decor: bool = False, corners: list[int] | None = None, z: float = 0.0,
+                no_step: bool = False) -> None:
     drawing.add_strokes([len(points)])
     i = len(drawing.strokes) - 1
     stroke = drawing.strokes[i]
@@ -756,6 +772,8 @@ def _add_stroke(drawing, points: np.ndarray, material_index: int, *, cyclic: boo
         p.opacity = 1.0
     if decor:
         _ensure_attr(drawing, DECOR_ATTR, 'CURVE').data[i].value = 1
+    if no_step:
+        _ensure_attr(drawing, NO_STEP_ATTR, 'CURVE').data[i].value = 1
     if corners is not None:
         attr = _ensure_attr(drawing, VERTEX_ATTR, 'POINT')
         offsets = np.zeros(len(drawing.curve_offsets), dtype=np.int64)
@@ -777,7 +795,8 @@ def clear_board(obj) -> None:
             bpy.data.curves.remove(data)
 
 
-def _label(coll, pid: str, at, rgba, marks: str | None, facing: float | None, has_marks: bool):
+def _label(coll, pid: str, at, marks: str | None, facing: float | None, has_marks: bool):
+    """A text object on the player's circle: the id, plus 'marks'/'facing' as properties."""
     curve = bpy.data.curves.new(f"Label {pid}", 'FONT')
     curve.body = pid
     curve.align_x, curve.align_y = 'CENTER', 'CENTER'
@@ -819,8 +838,7 @@ def draw_diagram(diagram: Diagram, scene: bpy.types.Scene | None = None):
     circle = np.column_stack([np.cos(ang), np.sin(ang)]) * PLAYER_RADIUS
     for p in diagram.players:
         _add_stroke(d1, local(circle + positions[p.id]), material_slot(obj, p.team), cyclic=True)
-        rgba = MATERIAL_STYLE[p.team][1]
-        _label(coll, p.id, p.at, rgba, p.marks, p.facing, has_marks=p.team == "defense")
+        _label(coll, p.id, p.at, p.marks, p.facing, has_marks=p.team == "defense")
     current_step = 1
     for e in diagram.elements:
         if e.step is not None:
@@ -828,14 +846,14 @@ def draw_diagram(diagram: Diagram, scene: bpy.types.Scene | None = None):
         layer = ensure_step_layer(obj, current_step)
         drawing = _drawing(layer)
         slot = material_slot(obj, e.type)
+        mixed = bool(steps) and e.step is None     # keep "no step" in a stepped diagram
         if e.type in ("move", "screen", "feint"):
             path = np.asarray(e.path, float)
             if e.type == "feint":
                 pts, corners = zigzag(path)
             else:
-                pts = resample(path, SAMPLE_SPACING)
-                corners = _corner_indices(path, pts)
-            _add_stroke(drawing, local(pts), slot, corners=corners)
+                pts, corners = resample_with_corners(path, SAMPLE_SPACING)
+            _add_stroke(drawing, local(pts), slot, corners=corners, no_step=mixed)
             direction = path[-1] - path[-2]
             deco = _t_bar(path[-1], direction) if e.type == "screen" else _arrowhead(path[-1], direction)
             _add_stroke(drawing, local(deco), slot, decor=True)
@@ -844,7 +862,8 @@ def draw_diagram(diagram: Diagram, scene: bpy.types.Scene | None = None):
             a, b = positions[e.player], positions[e.to]
             d = (b - a) / max(np.linalg.norm(b - a), 1e-9)
             start, tip = a + d * PLAYER_RADIUS * 1.2, b - d * PLAYER_RADIUS * 1.2
-            _add_stroke(drawing, local(resample(np.array([start, tip]), SAMPLE_SPACING)), slot)
+            _add_stroke(drawing, local(resample(np.array([start, tip]), SAMPLE_SPACING)), slot,
+                        no_step=mixed)
             _add_stroke(drawing, local(_arrowhead(tip, d)), slot, decor=True)
         elif e.type == "shoot":
             a = positions[e.player]
@@ -852,19 +871,13 @@ def draw_diagram(diagram: Diagram, scene: bpy.types.Scene | None = None):
             d = (rim - a) / max(np.linalg.norm(rim - a), 1e-9)
             length = max(np.linalg.norm(rim - a) - 0.35, PLAYER_RADIUS * 1.2 + 0.3)
             start, tip = a + d * PLAYER_RADIUS * 1.2, a + d * length
-            _add_stroke(drawing, local(resample(np.array([start, tip]), SAMPLE_SPACING)), slot)
+            _add_stroke(drawing, local(resample(np.array([start, tip]), SAMPLE_SPACING)), slot,
+                        no_step=mixed)
             _add_stroke(drawing, local(_arrowhead(tip, d)), slot, decor=True)
     for _, layer in step_layers(obj):
         obj.data.layers.active = layer
         break
     return obj
-
-
-def _corner_indices(path: np.ndarray, pts: np.ndarray) -> list[int]:
-    out = []
-    for corner in path:
-        out.append(int(np.argmin(np.linalg.norm(pts - corner, axis=1))))
-    return out
 
 
 # --------------------------------------------------------------------------- selection / drawing

@@ -63,7 +63,8 @@ class MG_LibraryClip(bpy.types.PropertyGroup):
 class MG_LibrarySource(bpy.types.PropertyGroup):
     """One imported source: a folder (SNU layout or prefix-labelled), a CSV or a BVH file."""
 
-    kind: EnumProperty(items=[('FOLDER', "Folder", ""), ('CSV', "CSV", ""), ('FILE', "File", "")])
+    kind: EnumProperty(items=[('FOLDER', "Folder", ""), ('CSV', "CSV", ""), ('FILE', "File", ""),
+                              ('LIBRARY', "Library file", "A whole .mglib (not merged with BVH)")])
     path: StringProperty(subtype='FILE_PATH')
     label: StringProperty(description="Label of a single file (empty: from its name)")
 
@@ -79,7 +80,14 @@ class MG_LibraryProps(bpy.types.PropertyGroup):
     units: StringProperty(default="auto")
     library_file: StringProperty(name="Library file", subtype='FILE_PATH')
     reference: PointerProperty(name="Reference armature", type=bpy.types.Object)
-    filter_terminal: StringProperty(name="Terminal", description="Show only this terminal")
+    filter_terminal: StringProperty(name="Terminal", description="Show only this terminal",
+                                    search=lambda self, context, text: _terminals_like(self, text))
+
+
+def _terminals_like(lib_props, text: str) -> list[str]:
+    """Terminals of the library containing ``text`` (suggestions for the list filter)."""
+    found = sorted({c.terminal for c in lib_props.clips})
+    return [t for t in found if text.lower() in t.lower()]
 
 
 classes = (MG_LibraryClip, MG_LibrarySource, MG_LibraryProps)
@@ -188,6 +196,14 @@ def build_engine_library(scene, progress: Progress | None = None):
     if not len(lib_props.sources):
         raise LibraryError("the library has no sources", where=f"scene {scene.name!r}",
                            hint="import BVH files or a folder first")
+    kinds = {s.kind for s in lib_props.sources}
+    if 'LIBRARY' in kinds:
+        library_files = [s.path for s in lib_props.sources if s.kind == 'LIBRARY']
+        if len(lib_props.sources) > 1:
+            raise LibraryError("this scene's library was loaded from a library file, which "
+                               "cannot be merged with BVH imports", where=library_files[0],
+                               hint="clear the library first, or import into another scene")
+        return library_pkg.load_library(Path(bpy.path.abspath(library_files[0])))
     if progress:
         progress(0.02, "reading labels")
     with tempfile.TemporaryDirectory(prefix="mg_import_") as tmp:
@@ -301,6 +317,13 @@ def store_library(scene, library, progress: Progress | None = None) -> ImportRep
     lib_props.fps = float(library.fps)
     ensure_reference(scene, library.skeleton)
     frames = armature_mod.rest_frames(library.skeleton)
+    signature = armature_mod.skeleton_signature(library.skeleton)
+    # one vectorised conversion for every frame of the library, sliced per clip below
+    rotations = library.rotations.astype(np.float64)
+    rotations /= np.linalg.norm(rotations, axis=-1, keepdims=True)
+    channels = actions_mod.pose_channels(library.skeleton,
+                                         library.root_positions.astype(np.float64), rotations,
+                                         None, frames)
     present = {c.name for c in lib_props.clips if c.action is not None}
     report = ImportReport(terminals=library.terminals(),
                           thin_terminals=dict(library.thin_terminals),
@@ -310,12 +333,9 @@ def store_library(scene, library, progress: Progress | None = None) -> ImportRep
     report.already_present = library.num_clips - len(todo)
     for n, i in enumerate(todo):
         clip = library.clips[i]
-        rows = library.rows(i)
-        rotations = library.rotations[rows].astype(np.float64)
-        rotations /= np.linalg.norm(rotations, axis=-1, keepdims=True)
-        action, _slot = actions_mod.write_action(
-            library.skeleton, library.root_positions[rows].astype(np.float64), rotations,
-            ACTION_PREFIX + clip.clip_id, frames=frames, slot_name=REFERENCE_NAME)
+        action, _slot = actions_mod.write_channels(
+            library.skeleton, actions_mod.slice_channels(channels, library.rows(i)),
+            ACTION_PREFIX + clip.clip_id, slot_name=REFERENCE_NAME, signature=signature)
         action.use_fake_user = True
         action[CLIP_ID_PROP] = clip.clip_id
         k = index_of.get(clip.clip_id)
@@ -332,6 +352,25 @@ def store_library(scene, library, progress: Progress | None = None) -> ImportRep
             progress(0.3 + 0.7 * (n + 1) / max(len(todo), 1), clip.clip_id)
     report.total = len(lib_props.clips)
     log.info("library of scene %s: %s", scene.name, report.message())
+    return report
+
+
+def load_library_file(scene, path: Path, progress: Progress | None = None) -> ImportReport:
+    """Put a whole ``.mglib`` (e.g. the shipped sample library) into the scene's library."""
+    library_pkg = _engine()[0]
+    lib_props = props(scene)
+    added = add_sources(scene, [('LIBRARY', str(path), "")])
+    try:
+        if len(lib_props.sources) > 1:
+            build_engine_library(scene)            # raises the "cannot merge" error
+        library = library_pkg.load_library(Path(path))
+        report = store_library(scene, library, progress)
+    except Exception:
+        for index in sorted(added, reverse=True):
+            lib_props.sources.remove(index)
+        raise
+    lib_props.library_file = _absolute(str(path))
+    report.library_file = lib_props.library_file
     return report
 
 
@@ -358,6 +397,9 @@ def rebuild(scene, progress: Progress | None = None) -> ImportReport:
     library = build_engine_library(scene, progress)
     report = store_library(scene, library, progress)
     lib_props = props(scene)
+    if any(s.kind == 'LIBRARY' for s in lib_props.sources):
+        report.library_file = lib_props.library_file
+        return report
     target = Path(bpy.path.abspath(lib_props.library_file)) if lib_props.library_file \
         else default_library_file(scene)
     lib_props.library_file = str(library.save(target))

@@ -9,7 +9,11 @@ REGISTRATION CONVENTION (operators/ and panels/ alike):
   (``bpy.types.TOPBAR_MT_file_import.append``) and app handlers there, and remove them again.
 - Keep work out of import time; import the engine relatively (``from ..motion_grammar_addon``)
   and optional heavy packages (torch, spaCy, gensim) lazily inside ``execute``.
-- bl_idname prefix: ``motion_grammar.``; class names ``MOTIONGRAMMAR_OT_<what>``.
+- bl_idname prefix: ``motion_grammar.``; class names ``MOTIONGRAMMAR_OT_<what>``. Blender
+  files an operator under its RNA idname derived from ``bl_idname``, so a registration test
+  checks ``hasattr(bpy.types, "MOTION_GRAMMAR_OT_<what>")`` (panels/lists/file handlers keep
+  their ``bl_idname``/class name, e.g. ``MOTIONGRAMMAR_PT_library``). Never test
+  ``hasattr(bpy.ops...)``: it is always True.
 """
 
 from __future__ import annotations
@@ -21,6 +25,7 @@ MODULES: tuple[str, ...] = (
     "tactics_ops",
     "grammar_ops",
     "synthesis_ops",
+    "embedding_ops",
 )
 
 

@@ -145,18 +145,16 @@ class MOTIONGRAMMAR_OT_load_library(bpy.types.Operator, ImportHelper):
         return ImportHelper.invoke(self, context, event)
 
     def execute(self, context):
-        from ..motion_grammar_addon.library import default_library_path, load_library
+        from ..motion_grammar_addon.library import default_library_path
 
         path = Path(bpy.path.abspath(self.filepath)) if self.filepath else default_library_path()
         progress = _Progress(context)
         try:
-            library = load_library(path)
-            report = library_store.store_library(context.scene, library, progress)
+            report = library_store.load_library_file(context.scene, path, progress)
         except MotionGrammarError as exc:
             return _report_error(self, exc)
         finally:
             progress.end()
-        library_store.props(context.scene).library_file = str(path)
         self.report({'INFO'}, report.message())
         return {'FINISHED'}
 

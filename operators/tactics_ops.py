@@ -97,6 +97,9 @@ class MOTIONGRAMMAR_OT_tactics_new_court(bpy.types.Operator):
         top = bpy.data.objects.get(court.TOP_CAMERA_NAME)
         if top is not None:
             context.scene.camera = top
+            space = context.space_data
+            if not bpy.app.background and space is not None and space.type == 'VIEW_3D':
+                space.region_3d.view_perspective = 'CAMERA'    # sketch on the board view
         self.report({'INFO'}, "Court and Tactics board ready")
         return {'FINISHED'}
 

@@ -138,8 +138,7 @@ def _bootstrap(args: argparse.Namespace) -> int:
 
 def _info(args: argparse.Namespace) -> int:
     grammar = load_grammar(args.grammar)
-    rules = {f"{t}" + (f" in {parent}" if parent else ""): [r.describe() for r in rs]
-             for (t, parent), rs in grammar.rule_table.items()}
+    rules = {scope: [r.describe() for r in rs] for scope, rs in grammar.rule_table.items()}
     doc = {"name": grammar.name, "file": grammar.source, "starts": grammar.starts,
            "terminals": list(grammar.terminals), "nonterminals": list(grammar.nonterminals),
            "productions": [str(p) for p in grammar.productions], "rules": rules,

@@ -7,7 +7,7 @@ import json
 import sys
 from pathlib import Path
 
-from ..errors import MotionGrammarError, TextError
+from ..errors import TextError
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -28,6 +28,21 @@ def register(sub: argparse._SubParsersAction) -> None:
     mapping.add_argument("--activeness", type=float, default=0.0)
     mapping.add_argument("--json", action="store_true", help="print JSON on stdout")
     mapping.set_defaults(handler=_map)
+
+    anim = cmds.add_parser("animate", help="build a scene plan from a script (same plan@1 as "
+                           "synthesize)")
+    anim.add_argument("--file", type=Path, help="script file (default: standard input)")
+    anim.add_argument("--library", help="action library (default: the shipped sample)")
+    anim.add_argument("--scene", type=Path, help="JSON {name: [x, y]} of named places and "
+                      "character start spots, court coordinates in metres")
+    anim.add_argument("--grammar", default="basketball")
+    anim.add_argument("--out", type=Path, required=True, metavar="PLAN")
+    anim.add_argument("--seed", type=int, default=0)
+    anim.add_argument("--time-limit", type=float, default=5.0)
+    anim.add_argument("--relabel-jumps", type=int, default=2)
+    anim.add_argument("--init", type=Path, help="an earlier plan of this script")
+    anim.add_argument("--json", action="store_true", help="print the summary as JSON only")
+    anim.set_defaults(handler=_animate)
 
 
 def _read_script(path: Path | None) -> str:
@@ -54,18 +69,27 @@ def _parse(args: argparse.Namespace) -> int:
     return 0
 
 
-def library_labels(library_arg: str | None) -> list[str]:
-    """Labels (terminals) of the given library, or of the shipped sample library."""
-    from ..library import load_library
+def _library(library_arg: str | None):
+    """The given library, or the shipped sample library."""
+    from ..library import default_library_path, load_library
+    return load_library(library_arg or default_library_path())
+
+
+def _read_scene(path: Path | None) -> dict:
+    if path is None:
+        return {}
     try:
-        from ..library import default_library_path
-    except ImportError:  # pragma: no cover - older library module
-        default_library_path = None
-    if library_arg is None:
-        if default_library_path is None:
-            raise MotionGrammarError("no library given", hint="pass --library LIB")
-        library_arg = str(default_library_path())
-    return sorted(load_library(library_arg).terminals())
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, json.JSONDecodeError) as exc:
+        raise TextError(f"cannot read the scene: {exc}", where=str(path),
+                        hint='write {"door": [3.0, 8.0], "Alice": [0.0, 6.0]}') from exc
+    places = data.get("places", data) if isinstance(data, dict) else None
+    if not isinstance(places, dict) or not all(
+            isinstance(v, list) and len(v) == 2 and all(isinstance(c, (int, float)) for c in v)
+            for v in places.values()):
+        raise TextError("the scene must map names to [x, y] in metres", where=str(path),
+                        hint='write {"door": [3.0, 8.0], "Alice": [0.0, 6.0]}')
+    return {k: (float(v[0]), float(v[1])) for k, v in places.items()}
 
 
 def _map(args: argparse.Namespace) -> int:
@@ -73,7 +97,7 @@ def _map(args: argparse.Namespace) -> int:
     if args.tau <= 0:
         print("error: --tau must be positive", file=sys.stderr)
         return 2
-    mapper = VerbMapper(library_labels(args.library), tau=args.tau)
+    mapper = VerbMapper(sorted(_library(args.library).terminals()), tau=args.tau)
     prior = MotionPrior(args.aggressiveness, args.activeness)
     results = [mapper.map(v, prior) for v in args.verbs]
     for note in mapper.notes + [r.note for r in results if r.note]:
@@ -84,4 +108,28 @@ def _map(args: argparse.Namespace) -> int:
         for r in results:
             top = ", ".join(f"{label} {p:.3f}" for label, p in r.ranked()[:5])
             print(f"{r.verb}: {top}")
+    return 0
+
+
+def _animate(args: argparse.Namespace) -> int:
+    from ..synthesis import read_plan, write_plan
+    from ..text.animate import animate_script
+    text = _read_script(args.file)
+    library = _library(args.library)
+    init = read_plan(args.init) if args.init else None
+
+    def progress(info: dict) -> None:
+        print("progress: " + json.dumps(info, default=str), file=sys.stderr)
+
+    result = animate_script(text, library, grammar=args.grammar, scene=_read_scene(args.scene),
+                            seed=args.seed, time_limit=args.time_limit,
+                            relabel_jumps=args.relabel_jumps, init=init, progress=progress,
+                            name=(args.file.stem if args.file else "Script"))
+    for problem in result.problems:
+        print(f"warning: {problem}", file=sys.stderr)
+    write_plan(result.plan, args.out)
+    summary = {"feasible": result.feasible, "violations": result.plan.get("violations", []),
+               "seconds": round(result.seconds, 3), "neg_log_p": round(result.energy, 4),
+               "problems": [str(p) for p in result.problems]}
+    print(json.dumps(summary))
     return 0

@@ -5,6 +5,11 @@ nullable nonterminal after the dot it also advances the dot over it, so completi
 spans never need to revisit a column. The predictor also runs on the last column, which makes
 the next-terminal suggestion exact (it includes terminals reachable through nullable symbols).
 
+Right recursion (``Moves -> Move Moves``, ``Dribbles -> dribble Dribbles``) would make the
+chart quadratic in the list length; Leo's optimisation jumps straight to the top of a
+deterministic right-recursive chain, so lists parse in linear time. The skipped completions are
+recovered on demand (``Chart.implied``) for the columns the tree extraction looks at.
+
 Items are plain ints ``dotted_rule * stride + origin`` (stride = n + 1): advancing the dot is
 ``item + stride``, which keeps the inner loop to a few integer operations.
 """
@@ -12,10 +17,11 @@ Items are plain ints ``dotted_rule * stride + origin`` (stride = n + 1): advanci
 from __future__ import annotations
 
 import bisect
+import itertools
 import math
 import sys
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Sequence
+from typing import TYPE_CHECKING, Iterable, Sequence
 
 from .model import ParseNode
 
@@ -53,6 +59,11 @@ class EarleyTables:
         self.prod = tuple(prod)
         self.dot = tuple(dot)
         self.init = {nt: tuple(base[i] for i in grammar.by_lhs[nt]) for nt in grammar.nonterminals}
+        # completed dotted rules whose last symbol is a nonterminal: only these can be skipped
+        # inside a Leo chain
+        self.leo_able = tuple(kind[d] == _COMPLETE and dot[d] > 0 and kind[d - 1] == _NONTERMINAL
+                              for d in range(len(nxt)))
+        self.leo_lhs = frozenset(lhs[d] for d in range(len(nxt)) if self.leo_able[d])
         self.nullable = grammar.nullable
         self.empty_trees = self._empty_trees(grammar)
 
@@ -111,7 +122,7 @@ class Chart:
         stride = self.stride
         for top, origin, sym in (self.leo_used[j] if j < len(self.leo_used) else ()):
             ci, ca = origin, sym
-            while True:
+            for _ in range(len(self.columns) + len(self._lhs) + 8):  # a chain is finite
                 w = self.leo_links[ci].get(ca)
                 if w is None:
                     break
@@ -128,12 +139,23 @@ class Chart:
         return items, done
 
     _lhs: tuple[str, ...] = ()
+    _leo_able: tuple[bool, ...] = ()
+    _leo_lhs: frozenset[str] = frozenset()
 
     def has_item(self, j: int, item: int) -> bool:
-        return item in self.columns[j] or item in self.implied(j)[0]
+        """Membership of an item whose dot is not at the end (never skipped by Leo)."""
+        return item in self.columns[j]
+
+    def has_complete(self, j: int, item: int) -> bool:
+        """Membership of a completed item, including those a Leo chain skipped."""
+        if item in self.columns[j]:
+            return True
+        return self._leo_able[item // self.stride] and item in self.implied(j)[0]
 
     def origins(self, j: int, sym: str) -> set[int]:
         out = set(self.completed[j].get(sym, ()))
+        if sym not in self._leo_lhs:
+            return out
         extra = self.implied(j)[1].get(sym)
         return out | extra if extra else out
 
@@ -267,6 +289,8 @@ def build_chart(grammar: "Grammar", tokens: Sequence[str], start: str) -> Chart:
     chart = Chart(tokens, start, stride, columns, completed, terminals_next, broke_at,
                   leo_links, leo_used)
     chart._lhs = t_lhs
+    chart._leo_able = tables.leo_able
+    chart._leo_lhs = tables.leo_lhs
     return chart
 
 
@@ -351,7 +375,7 @@ def _extract(grammar: "Grammar", chart: Chart) -> ParseNode:
             for p_index in grammar.by_lhs[sym]:
                 rhs = prods[p_index].rhs
                 full = (tables.base[p_index] + len(rhs)) * stride + i
-                if not chart.has_item(j, full):
+                if not chart.has_complete(j, full):
                     continue
                 kids = split(p_index, rhs, len(rhs), i, j)
                 if kids is not None:
@@ -375,10 +399,10 @@ def _extract(grammar: "Grammar", chart: Chart) -> ParseNode:
                     return rest + [ParseNode(sym)]
             return None
         if k == 1:  # the first symbol must start where the production starts
-            candidates: Sequence[int] = (i,) if i in origin_set(j, sym) else ()
+            candidates: Iterable[int] = (i,) if i in origin_set(j, sym) else ()
         else:
             ordered = origins(j, sym)
-            candidates = ordered[bisect.bisect_left(ordered, i):]
+            candidates = itertools.islice(ordered, bisect.bisect_left(ordered, i), None)
         for m in candidates:  # ascending: right-recursive lists split at once
             if not chart.has_item(m, before):
                 continue

@@ -94,6 +94,7 @@ class _RuleDecl:
     parent: Tok | None
     rules: list[SemanticRule]
     line: int
+    rhs: list[Tok] | None = None  # 'in PARENT -> rhs': only inside that one production
 
 
 class _Reader:
@@ -240,9 +241,25 @@ class _Reader:
             return
         names, body = toks[:colon], toks[colon + 1:]
         parent = None
-        if len(names) >= 2 and names[-2].text == "in":
-            parent = names[-1]
-            names = names[:-2]
+        rhs: list[Tok] | None = None
+        at = next((i for i, t in enumerate(names) if t.kind == "ident" and t.text == "in"), None)
+        if at is not None:
+            tail = names[at + 1:]
+            names = names[:at]
+            if not tail or tail[0].kind != "ident":
+                self.p.add(line, (tail[0] if tail else head).col,
+                           "write 'in PARENT' or 'in PARENT -> production' before ':'")
+                return
+            parent = tail[0]
+            if len(tail) > 1:
+                if tail[1].kind != "arrow" or len(tail) < 3:
+                    self.p.add(line, tail[1].col, f"after 'in {parent.text}' write '->' and "
+                               f"the production's right-hand side, or nothing")
+                    return
+                rhs = [t for t in tail[2:]]
+                if any(t.kind not in ("ident", "eps") for t in rhs):
+                    self.p.add(line, rhs[0].col, "a production's right-hand side holds names")
+                    return
         terms = [t for t in names if t.text != ","]
         bad = [t for t in terms if t.kind != "ident"]
         if bad or not terms:
@@ -250,7 +267,7 @@ class _Reader:
                        "rule needs terminal names before ':'")
             return
         rules = self._rule_list(body, line, toks[colon].col)
-        self.rule_decls.append(_RuleDecl(terms, parent, rules, line))
+        self.rule_decls.append(_RuleDecl(terms, parent, rules, line, rhs))
 
     def _rule_list(self, body: list[Tok], line: int, col: int) -> list[SemanticRule]:
         groups: list[list[Tok]] = [[]]
@@ -508,30 +525,44 @@ def _build(text: str, source: str) -> Grammar:
         if sym not in r.terminals:
             p.add(line, col, f"unknown terminal '{sym}' in synch")
 
-    rules: dict[tuple[str, str | None], list[SemanticRule]] = {}
+    rules: dict[tuple[str, str | None, int | None], list[SemanticRule]] = {}
     seen_rules: dict[tuple, str] = {}
     for decl in r.rule_decls:
         parent = decl.parent.text if decl.parent else None
         if decl.parent is not None and parent not in nt_set:
             p.add(decl.line, decl.parent.col, f"unknown nonterminal '{parent}' after 'in'")
             continue
+        production: int | None = None
+        if decl.rhs is not None:
+            rhs = tuple(t.text for t in decl.rhs if t.kind == "ident")
+            production = next((pr.index for pr in productions
+                               if pr.lhs == parent and pr.rhs == rhs), None)
+            if production is None:
+                p.add(decl.line, decl.rhs[0].col,
+                      f"no production {parent} -> {' '.join(rhs) or 'ε'}")
+                continue
+        scope = (f" in {productions[production]}" if production is not None
+                 else f" in {parent}" if parent else "")
         for t in decl.terminals:
             if t.text not in r.terminals:
                 p.add(decl.line, t.col, f"unknown terminal '{t.text}' in rule",
                       "semantic rules attach to declared terminals")
+                continue
+            if production is not None and t.text not in productions[production].rhs:
+                p.add(decl.line, t.col, f"'{t.text}' does not occur in {productions[production]}")
                 continue
             if parent is not None and not any(pr.lhs == parent and t.text in pr.rhs
                                               for pr in productions):
                 p.add(decl.line, t.col, f"'{t.text}' occurs in no production of {parent}")
                 continue
             for rule in decl.rules:
-                key = (t.text, parent, rule.kind, rule.targets)
+                key = (t.text, parent, production, rule.kind, rule.targets)
                 if key in seen_rules:
-                    p.add(decl.line, t.col, f"duplicate {rule.kind} rule for '{t.text}'"
-                          + (f" in {parent}" if parent else ""), f"first at {seen_rules[key]}")
+                    p.add(decl.line, t.col, f"duplicate {rule.kind} rule for '{t.text}'{scope}",
+                          f"first at {seen_rules[key]}")
                     continue
                 seen_rules[key] = rule.where
-                rules.setdefault((t.text, parent), []).append(rule)
+                rules.setdefault((t.text, parent, production), []).append(rule)
     p.raise_if_any()
 
     warnings: list[str] = []

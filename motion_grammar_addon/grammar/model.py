@@ -191,7 +191,7 @@ class Grammar:
     def __init__(self, *, name: str, source: str, terminals: Sequence[str],
                  nonterminals: Sequence[str], starts: dict[str, str],
                  productions: Sequence[Production], objects: Sequence[str],
-                 rules: dict[tuple[str, str | None], list[SemanticRule]],
+                 rules: dict[tuple[str, str | None, int | None], list[SemanticRule]],
                  warnings: Sequence[str] = ()) -> None:
         self.name = name
         self.source = source
@@ -250,17 +250,43 @@ class Grammar:
         raise GrammarError(f"no production {symbol} -> {' '.join(rhs) or 'ε'} in grammar "
                            f"'{self.name}'", where="parse_tree")
 
-    def rules_for(self, terminal: str, parent: str | None = None) -> list[SemanticRule]:
-        """Semantic rules of ``terminal``: its global rules plus those attached to it inside
-        productions of ``parent`` (the appendix's dagger rules, e.g. ``run`` under ``Defense``)."""
-        out = list(self._rules.get((terminal, None), ()))
+    def rules_for(self, terminal: str, parent: str | None = None,
+                  production: int | None = None) -> list[SemanticRule]:
+        """Semantic rules of ``terminal``: its global rules, plus those attached to it inside
+        productions of ``parent`` (the appendix's dagger rules, e.g. ``run`` under
+        ``Defense``), plus those attached inside the one ``production`` (an index into
+        ``productions``) when it is given."""
+        out = list(self._rules.get((terminal, None, None), ()))
+        if production is not None:
+            parent = self.productions[production].lhs
         if parent is not None:
-            out.extend(self._rules.get((terminal, parent), ()))
+            out.extend(self._rules.get((terminal, parent, None), ()))
+        if production is not None:
+            out.extend(self._rules.get((terminal, parent, production), ()))
+        return out
+
+    def leaf_rules(self, tree: ParseNode) -> list[list[SemanticRule]]:
+        """The semantic rules of every action of ``tree``, in string order."""
+        out: list[list[SemanticRule]] = []
+        stack: list[tuple[ParseNode, ParseNode | None]] = [(tree, None)]
+        while stack:
+            node, parent = stack.pop()
+            if node.production is None:
+                out.append(self.rules_for(node.symbol, None if parent is None else parent.symbol,
+                                          None if parent is None else parent.production))
+            else:
+                stack.extend((c, node) for c in reversed(node.children))
         return out
 
     @property
-    def rule_table(self) -> dict[tuple[str, str | None], tuple[SemanticRule, ...]]:
-        return dict(self._rules)
+    def rule_table(self) -> dict[str, tuple[SemanticRule, ...]]:
+        """Rules by scope, as written: ``pass``, ``run in Defense``, ``run in Defense -> run``."""
+        out = {}
+        for (terminal, parent, production), rules in self._rules.items():
+            scope = (f" in {self.productions[production]}" if production is not None
+                     else f" in {parent}" if parent else "")
+            out[terminal + scope] = rules
+        return out
 
     # ----- parsing (delegates to earley) -----------------------------------------------------
     def parse(self, tokens: Sequence[str], start: str) -> ParseNode | None:

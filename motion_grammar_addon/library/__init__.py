@@ -1,8 +1,11 @@
 """Action library [B]: labelled clips cut from mocap takes, their features and transition costs.
 
-``build_library(sources, labels_csv)`` reads SNU ``.lab`` annotations, a labels CSV or
-file-name prefixes; ``load_library(path)`` reads a versioned ``.mglib``;
-``default_library_path()`` is the sample library shipped with the extension.
+``build_library(sources, labels_csv)`` reads SNU ``.lab`` annotations (with ball hands and
+pass/catch, screen/push, shot/block partners), a labels CSV or file-name prefixes, optionally
+adds auto-cut CMU 69 walks and mirrored copies; ``load_library(path)`` reads a versioned
+``.mglib`` (module ``store``); ``default_library_path()`` is the sample library shipped with
+the extension. Modules: labels, terminals, sources, partners, build, features, transitions,
+mirror, autolabel, provenance, store, clips.
 """
 
 from pathlib import Path

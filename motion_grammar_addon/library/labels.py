@@ -79,7 +79,7 @@ def parse_lab_blocks(path: Path) -> list[LabBlock]:
     """Parse the ``{ key:value ... },`` block list of an SNU ``.lab`` file."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8", errors="strict")
+        text = path.read_text(encoding="utf-8-sig", errors="strict")
     except UnicodeDecodeError as exc:
         raise LabelError(f"not a text label file ({exc.reason})", where=str(path),
                          hint="a .lab file is UTF-8/ASCII text of { key:value } blocks") from None
@@ -202,7 +202,7 @@ def read_labels_csv(path: Path, search_dirs: list[Path] | None = None) -> list[S
     path = Path(path)
     bases = [path.parent] + [Path(d) for d in (search_dirs or [])]
     try:
-        handle = path.open(newline="", encoding="utf-8")
+        handle = path.open(newline="", encoding="utf-8-sig")   # tolerate a spreadsheet BOM
     except OSError as exc:
         raise LabelError(f"cannot read labels CSV: {exc.strerror}", where=str(path)) from None
     segments: list[Segment] = []
@@ -237,6 +237,8 @@ def read_labels_csv(path: Path, search_dirs: list[Path] | None = None) -> list[S
                     raise LabelError(f"column '{key}' must be an integer, got {value!r}",
                                      where=where) from None
             label = record["label"]
+            if terminal_for(label) is None and terminal_for(label.lower()) is not None:
+                label = label.lower()
             if terminal_for(label) is None:
                 raise LabelError(f"unknown label {label!r}", where=where,
                                  hint="use a terminal or SNU label: " + ", ".join(known_labels()))

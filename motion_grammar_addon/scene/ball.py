@@ -10,12 +10,15 @@ Blender ball object and the tests all read the same path.
 
 from __future__ import annotations
 
+import logging
 import math
 
 import numpy as np
 
 from .kinematics import joint_index
 from .poses import PlayerMotion, player_motions, forward_positions
+
+log = logging.getLogger(__name__)
 
 BALL_RADIUS = 0.12
 RIM = np.array([0.0, 0.0, 3.05])   # TODO(D): tactics.court rim constant once it lands
@@ -150,6 +153,7 @@ def _drop(start: np.ndarray, frames: int, fps: float) -> np.ndarray:
 
 
 PASS_SPEED = 8.0        # m/s, when the plan has no usable catch for a release
+SLOWEST_PASS = 4.0      # m/s: a lob; a later catch in the plan is not waited for in the air
 MIN_FLIGHT = 4          # frames
 
 
@@ -233,6 +237,15 @@ def ball_path(plan: dict, library, motions: dict[str, PlayerMotion] | None = Non
         fc = min(fc, frame_count - 1)
         p1 = held(receiver)[fc]
         dist = float(np.linalg.norm(p1[:2] - p0[:2]))
+        slowest = fr + max(MIN_FLIGHT, int(math.ceil(fps * max(dist / SLOWEST_PASS, 0.5))))
+        if fc > slowest:
+            # the plan's catch comes long after the release (an unsatisfied synchronisation):
+            # a real ball would not hover, so it reaches the receiver at a slow pass speed
+            log.info("pass %s->%s: catch %d frames after release; ball arrives at frame %d",
+                     holder, receiver, fc - fr, slowest)
+            fc = min(slowest, frame_count - 1)
+            p1 = held(receiver)[fc]
+            dist = float(np.linalg.norm(p1[:2] - p0[:2]))
         if fc > fr:
             out[fr:fc + 1] = _flight(p0, p1, fc - fr, 0.04 * dist)
         holder, t = receiver, fc + 1

@@ -9,7 +9,9 @@ root starts. This module turns that into one continuous local-rotation motion pe
    rendered is what the synthesiser scored;
 3. consecutive clips are joined with the thesis's Stitch (sec. 2.1): the boundary discontinuity
    ``D`` is split between both sides and faded out with ``w(t) = cos(pi/2 * |t - s| / Delta)``,
-   for the root translation and for every joint rotation.
+   for the root translation and for every joint rotation;
+4. feet planted in the capture near a seam are pinned with two-bone IK (``footlock``), so the
+   stitch does not make them slide.
 
 Blender (``blender_io/nla.py``) writes exactly these arrays into actions, so the engine and the
 evaluated rig agree frame by frame.
@@ -25,6 +27,7 @@ import numpy as np
 
 from ..errors import MotionGrammarError
 from ._quat import quat_about_z, quat_exp, quat_inv, quat_log, quat_mul, quat_nlerp
+from .footlock import lock_feet
 from .kinematics import forward_positions, heading_angles
 
 log = logging.getLogger(__name__)
@@ -166,7 +169,8 @@ def _wrap(angle: np.ndarray) -> np.ndarray:
 
 
 def player_motion(player: dict, library, frame_count: int,
-                  lookup: dict[str, int] | None = None, stitch: bool = True) -> PlayerMotion:
+                  lookup: dict[str, int] | None = None, stitch: bool = True,
+                  lock_feet_at_seams: bool = True) -> PlayerMotion:
     """Build one player's continuous motion from the plan entry ``player``."""
     skeleton = library.skeleton
     lookup = lookup if lookup is not None else _clip_lookup(library)
@@ -225,17 +229,22 @@ def player_motion(player: dict, library, frame_count: int,
         starts = [0] + [min(max(i.start, 0), frame_count) for i in instances[1:]] + [frame_count]
         for k in range(1, len(instances)):
             _stitch(root, rot, starts[k], starts[k - 1], starts[k + 1])
+        if lock_feet_at_seams:
+            rot = lock_feet(skeleton, root, rot / np.linalg.norm(rot, axis=-1, keepdims=True),
+                            raw_positions, seams, STITCH_FRAMES)
     rot /= np.linalg.norm(rot, axis=-1, keepdims=True)
     return PlayerMotion(player=pid, team=player.get("team", "offense"), root_positions=root,
                         rotations=rot, instances=instances, target_root=target,
                         raw_positions=raw_positions, source_rows=source, seams=seams)
 
 
-def player_motions(plan: dict, library, stitch: bool = True) -> dict[str, PlayerMotion]:
-    """Every player's stitched motion, keyed by player id, in plan order."""
+def player_motions(plan: dict, library, stitch: bool = True,
+                   lock_feet_at_seams: bool = True) -> dict[str, PlayerMotion]:
+    """Every player's stitched (and foot-locked) motion, keyed by player id, in plan order."""
     frame_count = int(plan["frame_count"])
     lookup = _clip_lookup(library)
-    return {p["id"]: player_motion(p, library, frame_count, lookup, stitch)
+    return {p["id"]: player_motion(p, library, frame_count, lookup, stitch,
+                                   stitch and lock_feet_at_seams)
             for p in plan.get("players", [])}
 
 

@@ -72,6 +72,9 @@ def fallback_ball_path(plan: dict) -> np.ndarray:
         if e is None:
             break
         t = end
+        holder = e.get("from", e["player"]) if e.get("from", e["player"]) in players else holder
+        if holder is None:
+            continue
         p0 = _hand(players[holder], np.array([t]))[0]
         if e["type"] == "shot":
             n = max(8, int(round(0.9 * fps)))
@@ -91,7 +94,7 @@ def fallback_ball_path(plan: dict) -> np.ndarray:
                 k += 1
             holder = None
             break
-        catch = next((c for c in events if c["type"] == "catch" and c["frame"] >= e["frame"]
+        catch = next((c for c in events if c["type"] == "catch" and c["frame"] > e["frame"]
                       and c["player"] == e.get("to")), None)
         if catch is None:
             holder = None

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import threading
+import time
 from typing import Callable
 
 
@@ -14,8 +15,11 @@ class CancelToken:
     def __init__(self, callback: Callable[[], bool] | None = None) -> None:
         self._event = threading.Event()
         self._callback = callback
+        self.cancelled_at = 0.0
 
     def cancel(self) -> None:
+        if not self._event.is_set():
+            self.cancelled_at = time.perf_counter()
         self._event.set()
 
     @property
@@ -23,6 +27,6 @@ class CancelToken:
         if self._event.is_set():
             return True
         if self._callback is not None and self._callback():
-            self._event.set()
+            self.cancel()
             return True
         return False

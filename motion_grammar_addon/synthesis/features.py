@@ -94,6 +94,8 @@ class LibraryFeatures:
             event[i] = off
             event_pose[i] = lp[off]
             mid_pose[i] = lp[(clip.length - 1) // 2]
+        self.offset = np.cumsum(np.concatenate(([0], length[:-1])))
+        self.path_rows = np.concatenate(self.local_paths)   # all local paths back to back
         self.advance = advance
         self.length = length
         self.event = event

@@ -44,8 +44,9 @@ class Instance:
 
     def pose_at(self, frames: np.ndarray) -> np.ndarray:
         """World [x, y, heading] at scene frames (held at the last frame after the end)."""
-        f = np.clip(np.asarray(frames, dtype=np.int64), 0, self.path.shape[0] - 1)
-        return self.path[f]
+        f = np.asarray(frames, dtype=np.int64)
+        last = self.path.shape[0] - 1
+        return self.path[np.minimum(np.maximum(f, 0), last)]
 
 
 def _to_world(place: np.ndarray, local: np.ndarray) -> np.ndarray:
@@ -97,9 +98,9 @@ def instantiate(features: LibraryFeatures, clips: np.ndarray, start_pose: np.nda
     mid_frame = start[:-1] + (lengths - 1) // 2
     mid_pose = _to_world(place[:-1], features.mid_pose[clips])
     if with_path and clips.size:
-        local = np.concatenate([features.local_paths[c] for c in clips])
+        rows = np.arange(start[-1]) + np.repeat(features.offset[clips] - start[:-1], lengths)
         frame_place = np.repeat(place[:-1], lengths, axis=0)
-        path = _to_world(frame_place, local)
+        path = _to_world(frame_place, features.path_rows[rows])
     else:
         path = np.asarray(start_pose, dtype=np.float64)[None, :].copy()
     return Instance(clips=clips, start=start, place=place, path=path, event_frame=ev_frame,

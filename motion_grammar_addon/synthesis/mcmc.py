@@ -54,11 +54,15 @@ class SceneEval:
         return new
 
     def _blame_of(self, p: int) -> np.ndarray:
+        """Per-clip error of player p; errors of rules outside their tolerance count
+        three times, so the proposals go after violations first."""
         out = np.zeros(self.players[p].n)
         for fi in self.by_player[p]:
-            for (who, lo, hi, amount) in self.terms[fi].blame:
+            term = self.terms[fi]
+            boost = 3.0 if term.violations else 1.0
+            for (who, lo, hi, amount) in term.blame:
                 if who == p and hi > lo:
-                    out[lo:hi] += amount / (hi - lo)
+                    out[lo:hi] += boost * amount / (hi - lo)
         return out
 
     def apply(self, i: int, state: PlayerState):
@@ -137,6 +141,15 @@ def fill_clips(ctx: Context, players: list[PlayerState], i: int, tree, tokens, k
     return with_clips(spec, feats, state, np.asarray(clips, dtype=np.int64))
 
 
+def _focused(sel, focus: int | None):
+    p_sel, clip_sel = sel
+    if focus is None:
+        return p_sel, clip_sel
+    mixed = 0.3 * p_sel
+    mixed[focus] += 0.7
+    return mixed, clip_sel
+
+
 def list_terminals(grammar, features) -> frozenset[str]:
     """Terminals that repeat in a right-recursive list (Moves, Dribbles, PivotL, ...):
     duplicating or dropping one next to its twin is a small structural jump."""
@@ -183,6 +196,7 @@ class Chain:
         self.p_list = float(p_list)
         self.expected_length = float(expected_length)
         self.stats = ChainStats()
+        self._last_list_player = None
         self.best_players = list(self.scene.players)
         self.best_key = (self.scene.viol, self.scene.energy)
         from ..grammar.derive import derivation_model
@@ -207,9 +221,11 @@ class Chain:
         self._track_best(self.scene)
 
     # ------------------------------------------------------------------ Q_I
-    def inner_step(self, scene: SceneEval) -> bool:
+    def inner_step(self, scene: SceneEval, focus: int | None = None) -> bool:
+        """One Q_I jump. ``focus``: after a structural jump, the changed player is picked
+        with probability 0.7 (the mixture is used both ways in the Hastings ratio)."""
         ctx, rng = self.ctx, self.rng
-        p_sel, clip_sel = selection_probs(scene.blame, EPS_BLAME)
+        p_sel, clip_sel = _focused(selection_probs(scene.blame, EPS_BLAME), focus)
         i = sample_index(rng, p_sel)
         st = scene.players[i]
         if st.n == 0:
@@ -232,7 +248,7 @@ class Chain:
         e_old = scene.energy
         fwd = math.log(p_sel[i]) + math.log(clip_sel[i][k]) + math.log(probs[r_new])
         record = scene.apply(i, with_clips(ctx.problem.players[i], ctx.features, st, clips))
-        p2, c2 = selection_probs(scene.blame, EPS_BLAME)
+        p2, c2 = _focused(selection_probs(scene.blame, EPS_BLAME), focus)
         rev = math.log(p2[i]) + math.log(c2[i][k]) + math.log(probs[r_old])
         log_a = -(scene.energy - e_old) / self.temperature + rev - fwd
         if log_a >= 0 or rng.random() < math.exp(log_a):
@@ -299,6 +315,7 @@ class Chain:
             return False
         p_sel, _ = selection_probs(scene.blame, EPS_BLAME)
         i = sample_index(rng, p_sel)
+        self._last_list_player = i
         spec = ctx.problem.players[i]
         st = scene.players[i]
         toks = st.tokens
@@ -379,7 +396,7 @@ class Chain:
             for _ in range(4):
                 self.list_step(cur)
                 for _ in range(self.inner // 4):
-                    self.inner_step(cur)
+                    self.inner_step(cur, focus=self._last_list_player)
             return
         proposal = self._propose_structure(cur)
         if proposal is None:
@@ -389,7 +406,7 @@ class Chain:
         trial = cur.copy()
         trial.apply(i, new_state)
         for _ in range(self.inner):
-            self.inner_step(trial)
+            self.inner_step(trial, focus=i)
         p2, _ = selection_probs(trial.blame, EPS_BLAME)
         st2 = trial.players[i]
         errors2 = node_errors(st2.tree, list(trial.blame[i] + EPS_BLAME))

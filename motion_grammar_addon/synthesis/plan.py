@@ -85,11 +85,13 @@ def build_plan(problem, features, players, *, seed: int, library_ref: str, terms
             "feasible": bool(feasible), "violations": violations,
             "tolerances": tolerances, "weights": weights,
             "players": out_players, "events": events}
-    plan["ball"] = [[_r(v) for v in row] for row in ball_path(plan, library)]
+    ball, source = ball_path(plan, library)
+    plan["ball"] = [[_r(v) for v in row] for row in ball]
+    plan["ball_source"] = source
     return plan
 
 
-def ball_path(plan: dict, library) -> np.ndarray:
+def ball_path(plan: dict, library) -> tuple[np.ndarray, str]:
     """The ball per frame: ``scene.ball.ball_path`` (full body, hand-attached) when it works,
     else the plan-only fallback."""
     if library is not None:
@@ -97,14 +99,14 @@ def ball_path(plan: dict, library) -> np.ndarray:
             from ..scene.ball import ball_path as scene_ball_path
             path = np.asarray(scene_ball_path(plan, library), dtype=float)
             if path.shape == (int(plan["frame_count"]), 3) and np.all(np.isfinite(path)):
-                return path
+                return path, "scene.ball"
             log.warning("scene.ball.ball_path returned shape %s; using the fallback", path.shape)
         except ImportError:
             pass
         except Exception as exc:  # the fallback keeps synthesis usable; report the cause
             log.warning("scene.ball.ball_path failed (%s); using the fallback ball path", exc)
     from .ball_fallback import fallback_ball_path
-    return fallback_ball_path(plan)
+    return fallback_ball_path(plan), "synthesis.ball_fallback"
 
 
 def write_plan(plan: dict, path: Path | str) -> Path:

@@ -315,6 +315,21 @@ class ScreenFactor:
         return Term(e, blame, rep.count, rep.table)
 
 
+_CODES: dict[tuple[str, ...], np.ndarray] = {}
+
+
+def _defense_codes(tokens: tuple[str, ...]) -> np.ndarray:
+    """0 guard, 1 run/walk/block (line rule), 2 other; memoised per action string."""
+    out = _CODES.get(tokens)
+    if out is None:
+        if len(_CODES) > 4096:
+            _CODES.clear()
+        out = np.array([{"guard": 0, "run": 1, "walk": 1, "block": 1}.get(t, 2) for t in tokens],
+                       dtype=np.int64)
+        _CODES[tokens] = out
+    return out
+
+
 @dataclass
 class DefenderFactor:
     """Grammar rules of a defender against its opponent, sampled every few frames over the
@@ -325,7 +340,7 @@ class DefenderFactor:
 
     defender: int
     opponent: int
-    step: int = 5
+    step: int = 6
     name: str = "defense"
 
     @property
@@ -347,8 +362,7 @@ class DefenderFactor:
         clip = np.searchsorted(sd.inst.start, frames, side="right") - 1
         beyond = clip >= sd.n
         clip = np.minimum(clip, sd.n - 1)
-        kinds = np.array([{"guard": 0, "run": 1, "walk": 1, "block": 1}.get(t, 2)
-                          for t in sd.tokens])[clip]
+        kinds = _defense_codes(sd.tokens)[clip]
         kinds[beyond] = 1
         has_path = any(s.path is not None for s in spec.segments)
         band = np.maximum(0.5 - d, 0.0) + np.maximum(d - 2.0, 0.0)
@@ -362,7 +376,7 @@ class DefenderFactor:
         # guard clips: the grammar's band at the clip midpoint, with tolerance
         gd = so.inst.pose_at(sd.inst.mid_frame)[:, :2] - sd.inst.mid_pose[:, :2]
         gdist = np.hypot(gd[:, 0], gd[:, 1])
-        is_guard = np.array([t == "guard" for t in sd.tokens])
+        is_guard = _defense_codes(sd.tokens) == 0
         bad = is_guard & ((gdist < tol.guard_min) | (gdist > tol.guard_max))
         energy = float(per.sum()) + float(bad.sum()) * w.barrier / w.c_dist
         for k in np.flatnonzero(bad):
@@ -458,7 +472,8 @@ class OrderFactor:
                     return None
                 a, b = st.segment_frames(where)
                 seg = ctx.problem.players[p].segments[where]
-                if len(seg.elements) > 1 and seg.elements[-1] != el:
+                trailing = where >= st.anchor_tok.shape[0]
+                if trailing or (len(seg.elements) > 1 and seg.elements[-1] != el):
                     end_pt = np.asarray(ctx.problem.element_end[el])
                     frames = np.arange(a, b + 1, 2)
                     pos = st.inst.pose_at(frames)[:, :2]

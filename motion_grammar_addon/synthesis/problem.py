@@ -210,9 +210,20 @@ def compile_problem(diagram, analysis, grammar) -> Problem:
         for k, a in enumerate(anchors):
             element_owner.setdefault(a.element, []).append((i, -1 - k))
         pattern = patterns.get(p.id)
+        heading = _default_facing(diagram, p)
+        if p.facing is None and p.team == "offense":
+            # no facing drawn: face where the play first takes the player (along its first
+            # path, or at the first receiver) rather than blindly at the rim
+            first = segments[0] if segments else None
+            if first is not None and first.path is not None and first.cum[-1] > 0.3:
+                d = first.path[min(1, len(first.path) - 1)] - first.path[0]
+                heading = math.atan2(d[1], d[0])
+            elif anchors and anchors[0].kind == "pass":
+                tx, ty = diagram.player(anchors[0].partner).at
+                heading = math.atan2(ty - p.at[1], tx - p.at[0])
         players.append(PlayerSpec(
             id=p.id, team=p.team, index=i,
-            start=np.array([p.at[0], p.at[1], _default_facing(diagram, p)], dtype=float),
+            start=np.array([p.at[0], p.at[1], heading], dtype=float),
             start_symbol=symbol, pattern=pattern, pattern_text=str(pattern) if pattern else "",
             marks=_marked(diagram, p), anchors=anchors, segments=segments,
             elements=list(sequences.get(p.id, ()))))

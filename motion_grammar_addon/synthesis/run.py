@@ -250,8 +250,9 @@ def synthesize(diagram, library, grammar="basketball", *, seed: int = 0,
             break
         if time.perf_counter() - started > time_limit:
             break
-    if cold.best_key[0] == 0 and reused:
-        cold.run(3)
+    if cold.best_key[0] == 0:
+        if not (cancel is not None and cancel.cancelled):
+            cold.run(2, should_stop=(lambda: cancel is not None and cancel.cancelled))
         best_players, best_key = cold.best_players, cold.best_key
         stats = {"rounds": warm_rounds, "iterations": cold.stats.qi_proposed,
                  "acceptance": [cold.stats.acceptance()], "stopped_by": "feasible"}
@@ -270,17 +271,23 @@ def synthesize(diagram, library, grammar="basketball", *, seed: int = 0,
                  "iterations": res.iterations + cold.stats.qi_proposed,
                  "acceptance": res.acceptance, "swaps": [res.swaps_accepted, res.swaps_proposed],
                  "history": res.history, "stopped_by": res.stopped_by}
+    stats["sampling_seconds"] = time.perf_counter() - started
+    if cancel is not None and cancel.cancelled:
+        stats["stop_latency"] = time.perf_counter() - getattr(cancel, "cancelled_at", 0.0)
     final = SceneEval(ctx, factors, best_players)
     table = [v.to_json() for v in final.report()]
     feasible = len(table) == 0
     seconds = time.perf_counter() - started
+    cancelled = cancel is not None and cancel.cancelled
     if not feasible:
-        log.warning("no scene without violations within %.1f s; returning the best with %d "
-                    "violation(s)", time_limit, len(table))
+        log.warning("%s; returning the best scene so far, with %d violation(s)",
+                    "cancelled" if cancelled else
+                    f"no scene without violations within {time_limit:g} s", len(table))
     plan = build_plan(problem, feats, best_players, seed=seed, library_ref=library_ref,
                       terms=final.term_totals(), neg_log_p=final.energy, violations=table,
                       feasible=feasible, weights=weights.to_dict(), tolerances=tol.to_dict(),
-                      grammar_name=getattr(grammar, "name", "grammar"), library=library)
+                      grammar_name=getattr(grammar, "name", "grammar"),
+                      library=None if cancelled else library)
     stats["seconds_to_best"] = seconds
     stats["reused_players"] = reused
     return SynthesisResult(plan=plan, violations=table, feasible=feasible,

@@ -25,7 +25,7 @@ from .mcmc import Chain
 log = logging.getLogger(__name__)
 
 
-def ladder(chains: int, t0: float = 0.5, ratio: float = 2.2) -> list[float]:
+def ladder(chains: int, t0: float = 0.4, ratio: float = 1.8) -> list[float]:
     """Geometric temperature ladder; the coldest chain is greedy-ish, the hottest explores."""
     return [t0 * ratio ** n for n in range(max(1, chains))]
 
@@ -61,13 +61,14 @@ def _worker(conn, ctx, grammar, factors, players, seed, index, temperature, inne
 
 
 class _LocalChain:
-    def __init__(self, chain: Chain) -> None:
+    def __init__(self, chain: Chain, should_stop=None) -> None:
         self.chain = chain
         self._out = None
+        self.should_stop = should_stop
 
     def start_round(self, outer: int) -> None:
         c = self.chain
-        c.run(outer)
+        c.run(outer, should_stop=self.should_stop)
         self._out = (c.scene.energy, c.scene.viol, c.scene.players, c.best_key,
                      c.best_players, c.stats)
 
@@ -80,7 +81,7 @@ class _LocalChain:
     def set_players(self, players) -> None:
         self.chain.set_players(players)
 
-    def close(self) -> None:
+    def close(self, now: bool = False) -> None:
         pass
 
 
@@ -104,7 +105,11 @@ class _ProcessChain:
         self.conn.send(("set", players))
         self.conn.recv()
 
-    def close(self) -> None:
+    def close(self, now: bool = False) -> None:
+        if now:                       # cancelled: do not wait for the round in progress
+            self.proc.terminate()
+            self.proc.join(timeout=1.0)
+            return
         try:
             self.conn.send(("stop",))
         except (BrokenPipeError, OSError):
@@ -133,6 +138,7 @@ def run_tempering(ctx, grammar, factors, players, *, seed: int, chains: int,
     if processes is None:
         processes = use_processes(chains)
     handles = []
+    hard_stop = False
     try:
         if processes:
             ctxmp = mp.get_context("fork")
@@ -142,13 +148,14 @@ def run_tempering(ctx, grammar, factors, players, *, seed: int, chains: int,
                                                      n, t, inner)))
         else:
             for n, t in enumerate(temps):
+                stop = (lambda: cancel is not None and cancel.cancelled)
                 if n == 0 and first is not None:
-                    handles.append(_LocalChain(first))
+                    handles.append(_LocalChain(first, stop))
                 else:
                     base = first.scene.players if first is not None else players
                     handles.append(_LocalChain(Chain(
                         ctx, grammar, factors, base, np.random.default_rng([seed, n]),
-                        temperature=t, inner=inner)))
+                        temperature=t, inner=inner), stop))
         best_key = first.best_key if first is not None else (10 ** 9, math.inf)
         best_players = first.best_players if first is not None else list(players)
         history: list[tuple[float, float, int]] = []
@@ -170,6 +177,12 @@ def run_tempering(ctx, grammar, factors, players, *, seed: int, chains: int,
                         pending.discard(n)
                 if cancel is not None and cancel.cancelled:
                     cancelled = True
+                    if processes:
+                        break
+            if cancelled and pending:
+                stopped_by = "cancelled"
+                hard_stop = True
+                break
             rounds += 1
             energies = []
             for n, (energy, viol, _pl, bkey, bpl, st) in enumerate(results):
@@ -209,9 +222,9 @@ def run_tempering(ctx, grammar, factors, players, *, seed: int, chains: int,
                 break
         return TemperingResult(
             best_players=best_players, best_key=best_key, rounds=rounds,
-            iterations=int(sum(s.qi_proposed for s in stats)),
-            acceptance=[s.acceptance() for s in stats], swaps_accepted=swaps_a,
+            iterations=int(sum(s.qi_proposed for s in stats if s is not None)),
+            acceptance=[s.acceptance() for s in stats if s is not None], swaps_accepted=swaps_a,
             swaps_proposed=swaps_p, history=history, stopped_by=stopped_by)
     finally:
         for h in handles:
-            h.close()
+            h.close(now=hard_stop)

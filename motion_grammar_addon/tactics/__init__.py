@@ -26,17 +26,19 @@ What ``analyse`` returns (:class:`DiagramAnalysis`), for the synthesiser:
 - Feasible means more than eq. 3.8: ball, screen and push terminals may appear only where the
   pattern has them (see ``grammar_check``).
 
-``court`` holds the FIBA half-court geometry shared with the Blender court builder.
+``diagram_changes(old, new)`` says which players changed structurally or only in geometry,
+for incremental updates. ``court`` holds the FIBA half-court geometry shared with the Blender court builder.
 """
 
 from . import court
 from .analysis import DiagramAnalysis, analyse
 from .constraints import PASS_SPEED, Constraint
+from .diff import DiagramChanges, diagram_changes
 from .grammar_check import EXCLUSIVE_TERMINALS
 from .model import FORMAT, Diagram, Element, Player
 from .roles import PatternToken, PlayerRole, Segment
 from .validate import diagram_from_dict, load_diagram
 
 __all__ = ["EXCLUSIVE_TERMINALS", "FORMAT", "PASS_SPEED", "Constraint", "Diagram",
-           "DiagramAnalysis", "Element", "PatternToken", "Player", "PlayerRole", "Segment",
+           "DiagramAnalysis", "DiagramChanges", "Element", "diagram_changes", "PatternToken", "Player", "PlayerRole", "Segment",
            "analyse", "court", "diagram_from_dict", "load_diagram"]

@@ -1,14 +1,17 @@
 """``analyse``: from a valid diagram to what the synthesiser needs, or every reason it cannot.
 
 Order of checks: the diagram itself (as ``load_diagram``, for diagrams built in code), the
-time order (cycles), the ball (two holders, acting before the catch), then the grammar (can each player's role be played?). Problems of one
-stage are collected together; later stages need the earlier ones to hold.
+time order (cycles), then the ball (two holders, acting before the catch) and the grammar
+(can each player's role be played?) together; a player already blamed for the ball is not
+blamed again by the grammar. A cycle stops the analysis (nothing has a time then).
 """
 
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 from ..errors import DiagramError
@@ -17,7 +20,9 @@ from .grammar_check import check_roles, resolve_grammar, role_patterns
 from .infer import Edge, ball_flow, time_order
 from .model import Diagram
 from .roles import PlayerRole, Segment, build_roles
-from .validate import diagram_from_dict
+from .validate import diagram_from_dict, load_diagram
+
+_ELEMENT = re.compile(r"element (\d+)")
 
 
 @dataclass(frozen=True)
@@ -88,26 +93,31 @@ def _fail(diagram: Diagram, problems: list[str]) -> DiagramError:
                         where=diagram.source, hint="fix each problem listed", problems=problems)
 
 
-def analyse(diagram: Diagram, grammar: Any = "basketball") -> DiagramAnalysis:
+def analyse(diagram: Diagram | str | Path | dict, grammar: Any = "basketball") -> DiagramAnalysis:
     """Infer the ball holder, time order, roles and constraints; check them against
     ``grammar`` (a Grammar, a shipped name or a path; None skips the grammar check).
     Raises ``DiagramError(problems=[...])`` when the diagram is infeasible."""
+    if not isinstance(diagram, Diagram):          # a path or a parsed dict
+        diagram = load_diagram(diagram)
     diagram = diagram_from_dict(diagram.to_json(), source=diagram.source)  # built by hand?
     order = time_order(diagram)
     if order.problems:
         raise _fail(diagram, list(order.problems))
     ball = ball_flow(diagram, order)
     problems = list(ball.problems)
-    if problems:
-        raise _fail(diagram, problems)
     roles = build_roles(diagram, order, ball)
     starts: dict[str, str] = {}
     grammar = resolve_grammar(grammar)
     if grammar is not None:
         final = ball.holder_after[ball.events[-1]] if ball.events else ball.holder
-        problems, starts = check_roles(diagram, roles, grammar, final)
-        if problems:
-            raise _fail(diagram, problems)
+        # players already blamed for the ball would only repeat it as a grammar problem
+        blamed = {int(n) for msg in ball.problems for n in _ELEMENT.findall(msg)}
+        skip = {pid for pid, role in roles.items()
+                if blamed & {s.element for s in role.segments}}
+        role_problems, starts = check_roles(diagram, roles, grammar, final, skip=skip)
+        problems.extend(role_problems)
+    if problems:
+        raise _fail(diagram, problems)
     constraints = build_constraints(diagram, roles)
     return DiagramAnalysis(diagram=diagram, ball_holder=ball.holder, order=order.order,
                            precedence=order.edges, patterns=role_patterns(roles),

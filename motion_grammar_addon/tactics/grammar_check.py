@@ -126,9 +126,11 @@ def _explain(diagram: Diagram, role: PlayerRole, grammar, start: str, bad: int |
 
 
 def check_roles(diagram: Diagram, roles: dict[str, PlayerRole], grammar,
-                final_holder: str | None) -> tuple[list[str], dict[str, str]]:
+                final_holder: str | None, skip: set[str] | frozenset[str] = frozenset()
+                ) -> tuple[list[str], dict[str, str]]:
     """Problems (one per player whose role the grammar cannot play) and each player's start
-    symbol. ``final_holder`` has the ball when the drawn play ends."""
+    symbol. ``final_holder`` has the ball when the drawn play ends; roles of ``skip``
+    players are not checked (their start symbol is still reported)."""
     problems: list[str] = []
     starts: dict[str, str] = {}
     for pid, role in roles.items():
@@ -140,7 +142,7 @@ def check_roles(diagram: Diagram, roles: dict[str, PlayerRole], grammar,
                 f"check the diagram with a grammar for basketball plays")
             continue
         starts[pid] = start
-        if role_feasible(grammar, start, role.tokens, pid == final_holder):
+        if pid in skip or role_feasible(grammar, start, role.tokens, pid == final_holder):
             continue
         problems.append(_explain(diagram, role, grammar, start,
                                  first_unplayable(grammar, start, role.tokens)))

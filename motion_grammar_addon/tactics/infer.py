@@ -95,32 +95,44 @@ def _kahn(n: int, edges: list[Edge]) -> tuple[list[int], set[int]]:
 
 
 def _cycles(left: set[int], reasons: dict[Edge, str]) -> list[list[int]]:
-    """One cycle per tangle of nodes that Kahn could not order."""
+    """The shortest cycle through the first element of each strongly connected tangle of
+    the nodes Kahn could not order (diagrams are small: plain searches are enough)."""
     succ: dict[int, list[int]] = {i: [] for i in left}
     for a, b in sorted(reasons):
         if a in left and b in left:
             succ[a].append(b)
-    remaining = set(left)
+
+    def reach(a: int) -> set[int]:
+        seen, stack = set(), [a]
+        while stack:
+            for j in succ[stack.pop()]:
+                if j not in seen:
+                    seen.add(j)
+                    stack.append(j)
+        return seen
+
+    reachable = {a: reach(a) for a in left}
     found: list[list[int]] = []
-    while remaining:
-        node = min(remaining)
-        path: list[int] = []
-        seen: dict[int, int] = {}
-        while node not in seen:
-            seen[node] = len(path)
-            path.append(node)
-            nxt = [j for j in succ[node] if j in left]
-            if not nxt:
+    done: set[int] = set()
+    for a in sorted(left):
+        if a in done or a not in reachable[a]:
+            continue                              # downstream of a cycle, not on one
+        tangle = {b for b in reachable[a] if a in reachable[b]} | {a}
+        done |= tangle
+        parent: dict[int, int] = {}
+        queue = [a]
+        while queue:                              # BFS back to ``a`` inside the tangle
+            node = queue.pop(0)
+            if a in succ[node] and (node != a or not parent):
+                cycle = [node]
+                while cycle[-1] != a:
+                    cycle.append(parent[cycle[-1]])
+                found.append(cycle[::-1])
                 break
-            node = nxt[0]
-        else:
-            cycle = path[seen[node]:]
-            if not any(set(cycle) == set(c) for c in found):
-                found.append(cycle)
-            remaining -= set(cycle)
-            remaining -= set(path)
-            continue
-        remaining -= set(path)
+            for j in succ[node]:
+                if j in tangle and j not in parent and j != a:
+                    parent[j] = node
+                    queue.append(j)
     return found
 
 

@@ -64,7 +64,8 @@ def _read_players(raw: Any, problems: list[str]) -> list[Player]:
     seen: set[str] = set()
     for k, item in enumerate(raw):
         if not isinstance(item, dict):
-            problems.append(f"player {k}: must be an object with id, team and at")
+            problems.append(f"player {k}: must be an object; fix: write it like "
+                            f"{{\"id\": \"A1\", \"team\": \"offense\", \"at\": [x, y]}}")
             continue
         pid = item.get("id")
         where = f"player '{pid}'" if isinstance(pid, str) else f"player {k}"
@@ -79,12 +80,13 @@ def _read_players(raw: Any, problems: list[str]) -> list[Player]:
             ok = False
         team = item.get("team")
         if team not in TEAMS:
-            problems.append(f"{where}: team must be 'offense' or 'defense' (got {team!r})")
+            problems.append(f"{where}: team must be 'offense' or 'defense' (got {team!r}); fix: "
+                            f"use offense (red circles) or defense (blue circles)")
             ok = False
         at = _point(item.get("at"))
         if at is None:
             problems.append(f"{where}: 'at' must be the start position [x, y] in metres "
-                            f"(got {item.get('at')!r})")
+                            f"(got {item.get('at')!r}); fix: give two numbers")
             ok = False
         elif not court.on_court(*at, margin=AT_TOLERANCE):
             problems.append(
@@ -94,7 +96,8 @@ def _read_players(raw: Any, problems: list[str]) -> list[Player]:
             ok = False
         facing = item.get("facing")
         if facing is not None and not _number(facing):
-            problems.append(f"{where}: 'facing' must be a heading in degrees (got {facing!r})")
+            problems.append(f"{where}: 'facing' must be a heading in degrees (got {facing!r}); "
+                            f"fix: a number, counter-clockwise from +x, or leave it out")
             ok = False
         marks = item.get("marks")
         if marks is not None:
@@ -102,7 +105,8 @@ def _read_players(raw: Any, problems: list[str]) -> list[Player]:
                 problems.append(f"{where}: only defenders mark a player; fix: remove 'marks'")
                 ok = False
             elif not isinstance(marks, str):
-                problems.append(f"{where}: 'marks' must be the id of an offensive player")
+                problems.append(f"{where}: 'marks' must be the id of an offensive player "
+                                f"(got {marks!r}); fix: write it like \"A1\" or leave it out")
                 ok = False
         if isinstance(pid, str):
             seen.add(pid)
@@ -128,7 +132,7 @@ def _read_path(value: Any, label: str, problems: list[str]) -> tuple[Point, ...]
     bad = [k for k, p in enumerate(points) if p is None]
     if bad:
         problems.append(f"{label}: path point {bad[0]} is not [x, y] in metres "
-                        f"(got {value[bad[0]]!r})")
+                        f"(got {value[bad[0]]!r}); fix: give each point as two numbers")
         return None
     off = [k for k, p in enumerate(points) if not court.on_court(*p, margin=PATH_MARGIN)]
     if off:
@@ -145,12 +149,14 @@ def _read_path(value: Any, label: str, problems: list[str]) -> tuple[Point, ...]
 
 def _read_elements(raw: Any, teams: dict[str, str], problems: list[str]) -> list[Element]:
     if not isinstance(raw, list):
-        problems.append("'elements' must be a list of element objects (the strokes)")
+        problems.append("diagram: 'elements' must be a list of element objects (the strokes); "
+                        "fix: use [] for a diagram with players only")
         return []
     elements: list[Element] = []
     for k, item in enumerate(raw):
         if not isinstance(item, dict):
-            problems.append(f"element {k}: must be an object with a 'type'")
+            problems.append(f"element {k}: must be an object with a 'type'; fix: write it "
+                            f"like {{\"type\": \"move\", \"player\": \"A1\", \"path\": [...]}}")
             continue
         etype = item.get("type")
         if etype not in ELEMENT_TYPES:
@@ -161,7 +167,8 @@ def _read_elements(raw: Any, teams: dict[str, str], problems: list[str]) -> list
         problems.extend(_unknown(item, ELEMENT_KEYS[etype], label))
         missing = [key for key in REQUIRED_ELEMENT_KEYS[etype] if key not in item]
         if missing:
-            problems.append(f"{label}: missing {', '.join(repr(m) for m in missing)}")
+            problems.append(f"{label}: missing {', '.join(repr(m) for m in missing)}; fix: a "
+                            f"{etype} has {', '.join(REQUIRED_ELEMENT_KEYS[etype])}")
             continue
         ok = True
         actor = item["from"] if etype == "pass" else item["player"]
@@ -227,7 +234,7 @@ def diagram_from_dict(raw: Any, *, source: str = "") -> Diagram:
                         f"\"format\": \"{FORMAT}\"")
     name = raw.get("name", "")
     if not isinstance(name, str):
-        problems.append(f"diagram: 'name' must be text (got {name!r})")
+        problems.append(f"diagram: 'name' must be text (got {name!r}); fix: put it in quotes")
         name = str(name)
     court_id = raw.get("court", court.COURT_ID)
     if court_id != court.COURT_ID:

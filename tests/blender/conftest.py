@@ -14,6 +14,7 @@ from __future__ import annotations
 import importlib
 import os
 import sys
+import tempfile
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[2]
@@ -23,6 +24,7 @@ for _var, _sub in (("HOME", "home"), ("TMPDIR", "tmp"), ("XDG_CACHE_HOME", "home
                    ("BLENDER_USER_RESOURCES", "blender_user")):
     os.environ[_var] = str(SCRATCH / _sub)
     Path(os.environ[_var]).mkdir(parents=True, exist_ok=True)
+tempfile.tempdir = None   # forget a cached /tmp: pytest's tmp_path then lands in .scratch too
 
 import bpy  # noqa: E402  (after the isolation above, exactly once per process)
 import addon_utils  # noqa: E402

@@ -74,8 +74,11 @@ _INSTALL_SCRIPT = textwrap.dedent("""
     lib = bpy.context.scene.motion_grammar_library
     result["clips"] = [(c.name, c.terminal, c.length) for c in lib.clips]
     result["module_file"] = sys.modules[module].__file__
+    result["registered_before_disable"] = [hasattr(bpy.types, n) for n in
+                                           ("MOTIONGRAMMAR_PT_library", "MOTION_GRAMMAR_OT_import_bvh")]
     addon_utils.disable(module, default_set=True)
-    result["registered_after_disable"] = hasattr(bpy.types, "MOTIONGRAMMAR_PT_library")
+    result["registered_after_disable"] = [hasattr(bpy.types, n) for n in
+                                          ("MOTIONGRAMMAR_PT_library", "MOTION_GRAMMAR_OT_import_bvh")]
     result["uninstall"] = sorted(bpy.ops.extensions.package_uninstall(
         repo_index=index, pkg_id="motion_grammar"))
     result["installed_dir_after"] = os.path.isdir(
@@ -105,6 +108,7 @@ def test_install_enable_run_disable_uninstall(package, tmp_path, shared_mocap):
     assert str(home) in result["module_file"]          # the installed copy, not the repo
     assert result["operator"] == ["FINISHED"]
     assert result["clips"] == [["16_11_1:0-133:walk", "walk", 134]]
-    assert result["registered_after_disable"] is False
+    assert result["registered_before_disable"] == [True, True]
+    assert result["registered_after_disable"] == [False, False]
     assert result["uninstall"] == ["FINISHED"]
     assert result["installed_dir_after"] is False

@@ -179,3 +179,45 @@ def test_file_menu_and_drag_and_drop(prefixed_files, mg):
                                                files=[{"name": prefixed_files[0].name}])
     assert result == {'FINISHED'}
     assert [c.terminal for c in _lib().clips] == ["walk"]
+
+
+@pytest.mark.parametrize("dataset", ["snu", "cmu_mb2", "cmu16"])
+def test_imported_clip_matches_engine_fk(dataset, mocap_files, shared_mocap, mg):
+    """After the Library import (units, 120 -> 30 fps for CMU mb2), the reference armature's
+    evaluated joints match the engine FK of the library's clip within 1 mm."""
+    library_store = mg("blender_io.library_store")
+    armature = mg("blender_io.armature")
+    fk = mg("motion_grammar_addon.motion.fk")
+    path, _unit = mocap_files[dataset]
+    if dataset == "cmu_mb2":
+        path = shared_mocap / "cmu_mb2" / "06_01.bvh"
+    result = bpy.ops.motion_grammar.import_bvh(source='FILES', directory=str(path.parent),
+                                               files=[{"name": path.name}], label="dribble")
+    assert result == {'FINISHED'}
+    engine_lib = library_store.engine_library(bpy.context.scene)
+    assert engine_lib.fps == 30.0
+    assert bpy.ops.motion_grammar.preview_clip(index=0) == {'FINISHED'}
+    rig = _lib().reference
+    expected = fk.forward_kinematics(engine_lib.motion(0))
+    worst = 0.0
+    for f in np.unique(np.linspace(0, len(expected) - 1, 6).astype(int)):
+        bpy.context.scene.frame_set(int(f) + 1)
+        worst = max(worst, float(np.abs(armature.evaluated_joint_positions(rig) - expected[f]).max()))
+    assert worst < 1e-3, f"{dataset}: {worst * 1000:.3f} mm"
+
+
+def test_load_library_file_and_refuse_merging_bvh(snu_take, prefixed_files, tmp_path, engine, mg):
+    lib_file = engine.library.build_library([snu_take]).save(tmp_path / "take.mglib")
+    assert bpy.ops.motion_grammar.load_library(filepath=str(lib_file)) == {'FINISHED'}
+    lib = _lib()
+    count = len(lib.clips)
+    assert count > 0 and Path(lib.library_file) == lib_file
+    assert bpy.ops.motion_grammar.load_library(filepath=str(lib_file)) == {'FINISHED'}
+    assert len(lib.clips) == count and len(lib.sources) == 1
+    with pytest.raises(RuntimeError) as info:
+        bpy.ops.motion_grammar.import_bvh(source='FILES', directory=str(prefixed_files[0].parent),
+                                          files=[{"name": prefixed_files[0].name}])
+    assert "cannot be merged" in str(info.value) and str(lib_file) in str(info.value)
+    assert len(lib.clips) == count and len(lib.sources) == 1
+    assert bpy.ops.motion_grammar.rebuild_library() == {'FINISHED'}
+    assert len(lib.clips) == count and Path(lib.library_file) == lib_file

@@ -222,3 +222,19 @@ def test_tiny_render_shows_players_on_the_floor(mg, library, plan, tmp_path):
         assert min(lowest[name]) > -0.12, (name, lowest[name])
         assert -0.08 < float(np.median(lowest[name])) < 0.12, (name, lowest[name])
         assert 1.0 < float(np.median(highest[name])) < 2.3, (name, highest[name])
+
+
+def test_synthesis_panel_and_operators_are_registered(addon, mg):
+    for idname in ("MOTIONGRAMMAR_OT_synthesize", "MOTIONGRAMMAR_OT_synthesize_update",
+                   "MOTIONGRAMMAR_OT_synthesize_cancel", "MOTIONGRAMMAR_OT_bake_play",
+                   "MOTIONGRAMMAR_PT_synthesis"):
+        assert hasattr(bpy.types, idname), idname
+    panel = mg("panels.synthesis_panel")
+    props = bpy.context.scene.mg_synthesis
+    props.running, props.iteration, props.best_neg_log_p, props.elapsed = True, 120, 42.5, 3.0
+    assert panel.status_lines(props) == ["Iteration 120", "Best -log P 42.5", "Elapsed 3.0 s"]
+    props.running = False
+    props.status = "done"
+    assert panel.status_lines(props) == ["done"]
+    # the Cancel operator only polls while a run is going
+    assert not bpy.ops.motion_grammar.synthesize_cancel.poll()

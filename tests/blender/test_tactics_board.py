@@ -496,3 +496,30 @@ def test_labels_give_ids_marks_and_facing_survive_the_round_trip(gpb, tactics, b
     gpb.draw_diagram(tactics.load_diagram(data), bpy.context.scene)
     read = gpb.read_diagram(board).diagram
     assert read.to_json() == tactics.load_diagram(data).to_json()
+
+
+def test_round_trip_keeps_elements_without_step_in_a_stepped_play(gpb, tactics, board, tmp_path):
+    data = _example("screen_and_shoot.json")
+    del data["elements"][1]["step"]            # A2's cut: no step, listed after the screen
+    src = tmp_path / "mixed.json"
+    src.write_text(json.dumps(data))
+    bpy.ops.motion_grammar.tactics_import(filepath=str(src))
+    read = gpb.read_diagram(board).diagram
+    assert read.to_json()["elements"] == tactics.load_diagram(data).to_json()["elements"]
+
+
+def test_export_refuses_an_infeasible_board_and_writes_nothing(gpb, board, tmp_path):
+    _draw_case(gpb, board, INFEASIBLE["defender shoots"][0])
+    out = tmp_path / "never.json"
+    with pytest.raises(RuntimeError, match="Nothing written"):
+        bpy.ops.motion_grammar.tactics_export(filepath=str(out))
+    assert not out.exists()
+
+
+def test_new_court_operator_builds_court_board_and_camera(gpb, mg):
+    assert bpy.ops.motion_grammar.tactics_new_court() == {'FINISHED'}
+    court = mg("blender_io.court")
+    assert bpy.context.scene.camera.name == court.TOP_CAMERA_NAME
+    assert gpb.tactics_object(bpy.context.scene) is not None
+    assert "Court" in bpy.context.scene.collection.children
+    assert "Tactics" in bpy.context.scene.collection.children

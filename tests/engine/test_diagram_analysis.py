@@ -310,3 +310,17 @@ def test_line_rule_only_for_a_defender_drawn_on_the_line(grammar):
     assert lines == {"D1"}            # D2 is drawn denying A2 (between A2 and the ball)
     assert {c.player for c in a.constraints if c.kind == "dist" and c.event == "during"} == \
         {"D1", "D2"}
+
+
+def test_every_cycle_is_reported(grammar):
+    def loop(pid, at, step_a, step_c):
+        x, y = at
+        return [{"type": "move", "player": pid, "path": [[x, y], [x, y - 1]], "step": step_a},
+                {"type": "move", "player": pid, "path": [[x, y - 1], [x, y - 2]]},
+                {"type": "move", "player": pid, "path": [[x, y - 2], [x, y - 3]],
+                 "step": step_c}]
+    raw = edited(GIVE_AND_GO, lambda r: r.__setitem__(
+        "elements", loop("A1", (-3.0, 7.5), 3, 2) + loop("A2", (3.5, 6.0), 2, 1)))
+    probs = infeasible(raw, grammar)
+    assert len(probs) == 2 and all("cycle" in p for p in probs)
+    assert "element 0 (move A1, step 3)" in probs[0] and "element 3 (move A2, step 2)" in probs[1]

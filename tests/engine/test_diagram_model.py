@@ -214,3 +214,26 @@ def test_court_constants_match_fiba():
     assert line[1] == pytest.approx([6.6, court.THREE_POINT_CORNER_Y])
     assert court.on_court(0.0, 12.4) and not court.on_court(7.6, 0.0)
     assert court.distance_to_rim((3.0, 4.0)) == pytest.approx(5.0)
+
+
+def test_diagram_changes_for_incremental_updates():
+    from motion_grammar_addon.tactics import diagram_changes
+    old = load_diagram(GIVE_AND_GO)
+    assert diagram_changes(old, load_diagram(GIVE_AND_GO)).unchanged
+    bent = changed(f=lambda r: r["elements"][1].__setitem__(
+        "path", [[-3.0, 7.5], [-2.0, 4.5], [-0.6, 1.8]]))
+    ch = diagram_changes(old, load_diagram(bent))
+    assert ch.geometric == {"A1"} and not ch.structural
+    moved = changed(f=lambda r: r["players"][1].__setitem__("at", [4.0, 6.5]))
+    assert diagram_changes(old, load_diagram(moved)).geometric == {"A2"}
+    # the cut now ends 3 m out: the layup becomes a jump shot, a structural change
+    far = changed(f=lambda r: r["elements"][1].__setitem__(
+        "path", [[-3.0, 7.5], [-1.2, 4.0], [-0.4, 3.0]]))
+    assert diagram_changes(old, load_diagram(far)).structural == {"A1"}
+    extra = changed(f=lambda r: r["elements"].insert(1, {
+        "type": "move", "player": "A2", "path": [[3.5, 6.0], [3.0, 5.0]]}))
+    ch = diagram_changes(old, load_diagram(extra))
+    assert ch.structural == {"A2"} and not ch.geometric
+    gone = changed(f=lambda r: r["players"].pop())
+    ch = diagram_changes(old, load_diagram(gone))
+    assert ch.removed == {"D1"} and not ch.added

@@ -189,3 +189,34 @@ def test_bom_and_crlf_files_load(tmp_path):
     path.write_bytes("\ufeffterminals a b\r\nstart x S\r\nS -> a | b S\r\n".encode("utf-8"))
     g = load_grammar(path)
     assert g.recognises(["b", "a"], "x") and g.starts == {"x": "S"}
+
+
+def test_rules_inside_one_production():
+    g = load_grammar_text("terminals a b c\nstart x S\n" + """S -> a S | a b | c
+rule a in S -> a b: dir(rim)
+rule a in S: line(rim, partner)
+rule c in S -> c: dist(rim, < 1m)
+""", "p.mg")
+    ab = next(p.index for p in g.productions if p.rhs == ("a", "b"))
+    a_s = next(p.index for p in g.productions if p.rhs == ("a", "S"))
+    assert [r.kind for r in g.rules_for("a", production=ab)] == ["line", "dir"]
+    assert [r.kind for r in g.rules_for("a", production=a_s)] == ["line"]
+    assert [r.kind for r in g.rules_for("a", "S")] == ["line"]
+    tree = g.parse(["a", "a", "b"], "x")
+    assert [[r.kind for r in rs] for rs in g.leaf_rules(tree)] == [["line"], ["line", "dir"], []]
+    assert set(g.rule_table) == {"a in S -> a b", "a in S", "c in S -> c"}
+    assert [r.kind for r in g.leaf_rules(g.parse(["a", "c"], "x"))[1]] == ["dist"]
+    err = _error(BASE + "S -> a | b\nrule a in S -> b: dir(rim)\n")
+    assert err.where == "t.mg:4:6" and "'a' does not occur in S -> b" in err.message
+    err = _error(BASE + "S -> a | b\nrule a in S -> a a: dir(rim)\n")
+    assert err.where == "t.mg:4:16" and "no production S -> a a" in err.message
+
+
+def test_basketball_leaf_rules_follow_the_dagger():
+    g = load_grammar("basketball")
+    off = g.parse("run catch pass walk hold shoot".split(), "offense")
+    kinds = [sorted(r.kind for r in rs) for rs in g.leaf_rules(off)]
+    assert kinds == [[], [], ["dir", "synch"], [], [], ["dir", "dist"]]
+    dfn = g.parse("run guard walk block".split(), "defense")
+    kinds = [sorted(r.kind for r in rs) for rs in g.leaf_rules(dfn)]
+    assert kinds == [["dir", "line"], ["dist"], ["dir", "line"], ["dir", "line", "synch"]]

@@ -14,7 +14,7 @@ import pytest
 from grammar_oracle import (CARRY_CODE, CARRY_ORACLE, check_tree, encode, oracle_next,
                             oracle_valid, oracle_viable, sample_strings)
 
-from motion_grammar_addon.grammar import Grammar, load_grammar
+from motion_grammar_addon.grammar import Grammar, derivation_model, load_grammar
 
 
 @pytest.fixture(scope="module")
@@ -155,3 +155,47 @@ B -> A | b
         assert (tree is not None) == theirs
         if tree is not None:
             check_tree(g, tree, "S", tokens)
+
+
+def test_long_strings_through_leo_chains(bball):
+    """Long right-recursive lists (Leo's optimisation skips their chain completions): trees
+    must still be complete and correct, and recognition must match the oracle."""
+    rnd = random.Random(21)
+    model = derivation_model(bball, "S_A", 80.0)
+    checked = 0
+    while checked < 40:
+        tokens = model.derive(rnd)[0].leaves()
+        if len(tokens) < 40:
+            continue
+        tree = bball.parse(tokens, "S_A")
+        check_tree(bball, tree, "S_A", tokens)
+        bad = list(tokens)
+        k = rnd.randrange(len(bad))
+        bad[k] = rnd.choice(bball.terminals)
+        assert bball.recognises(bad, "S_A") == oracle_valid(bad, "S_A")
+        nxt, complete = bball.suggest(tokens[:k], "S_A")
+        assert nxt == oracle_next(tokens[:k], "S_A", bball.terminals)
+        checked += 1
+    tokens = ["run"] * 600 + ["catch"] + ["dribble"] * 600 + ["pivot_left"] * 3 + ["layup"]
+    check_tree(bball, bball.parse(tokens, "S_A"), "S_A", tokens)
+
+
+def test_right_recursion_with_nullable_tails_matches_nltk():
+    from motion_grammar_addon.grammar import load_grammar_text
+    g = load_grammar_text("""
+terminals a b c
+start x S
+S -> a S | B | c S C
+B -> ε | b B
+C -> ε | c
+""")
+    parser = _nltk_parser(g, "S")
+    rnd = random.Random(4)
+    for _ in range(200):
+        tokens = [rnd.choice("abc") for _ in range(rnd.randrange(0, 12))]
+        theirs = nltk_recognises(parser, tokens)
+        tree = g.parse(tokens, "x")
+        assert (tree is not None) == theirs, tokens
+        if tree is not None:
+            check_tree(g, tree, "S", tokens)
+        assert g.suggest(tokens, "x")[1] == theirs

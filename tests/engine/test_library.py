@@ -129,7 +129,9 @@ def test_local_paths_and_displacement(snu: ActionLibrary) -> None:
     assert np.all(snu.heading_change[snu.clips_of("pivot_left")] > np.radians(45))
 
 
-def test_features_do_not_depend_on_placement(snu: ActionLibrary) -> None:
+@pytest.mark.parametrize("angle, shift", [(1.1, (3.0, -2.0)), (-2.9, (-10.0, 4.5)), (np.pi, (0.0, 0.0))])
+def test_features_do_not_depend_on_placement(snu: ActionLibrary, angle: float,
+                                             shift: tuple[float, float]) -> None:
     rows = slice(0, snu.clips[9].offset + snu.clips[9].length)
     offsets = np.array([c.offset for c in snu.clips[:10]])
     lengths = np.array([c.length for c in snu.clips[:10]])
@@ -137,9 +139,8 @@ def test_features_do_not_depend_on_placement(snu: ActionLibrary) -> None:
     rot = snu.rotations[rows].astype(np.float64)
     head = snu.headings[rows].astype(np.float64)
     base = compute_features(root, rot, head, offsets, lengths)
-    angle = 1.1
     c, s = np.cos(angle), np.sin(angle)
-    moved_root = root @ np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]]).T + [3.0, -2.0, 0.0]
+    moved_root = root @ np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]]).T + [*shift, 0.0]
     moved_rot = rot.copy()
     moved_rot[:, 0] = quat_mul(yaw_quat(np.full(len(rot), angle)), rot[:, 0])
     moved = compute_features(moved_root, moved_rot, head + angle, offsets, lengths)
@@ -221,6 +222,11 @@ def test_shipped_sample_library(repo_root: Path) -> None:
     lib = load_library(path)
     assert set(lib.terminals()) == set(BASKETBALL_TERMINALS)
     assert path.stat().st_size < 10_000_000
+    captured: dict[str, int] = {}
+    for clip in lib.clips:
+        if clip.label_source != "mirror":
+            captured[clip.terminal] = captured.get(clip.terminal, 0) + 1
+    assert captured == README_COUNTS              # every labelled SNU clip, plus mirror copies
     table = path.parent / "PROVENANCE.tsv"
     rows = [line.split("\t") for line in table.read_text().splitlines()[1:]]
     listed = {row[0] for row in rows}

@@ -195,3 +195,11 @@ def test_120_fps_takes_are_resampled_to_the_library_rate(shared_mocap: Path, tmp
     # A whole-file prefix label skips the converter's T-pose frame 0 of the cmu_mb2 files.
     walk = build_library([tmp_path]).clips[0]
     assert walk.terminal == "walk" and walk.start == 1 and walk.source_fps == 120.0
+
+
+def test_binary_lab_file_is_a_label_error(tmp_path: Path) -> None:
+    lab = tmp_path / "take.lab"
+    lab.write_bytes(b"{\n\tfile:\xff\xfe\x00\n}")
+    with pytest.raises(LabelError, match="not a text label file") as info:
+        parse_lab_blocks(lab)
+    assert info.value.where == str(lab)

@@ -151,3 +151,31 @@ def test_seam_skate_is_reported(library, synthesised):
         pos = forward_positions(library.skeleton, m.root_positions, m.rotations)
         value = seam_foot_skate(pos, library.skeleton, m.seams)
         assert 0.0 <= value <= 1.0
+
+
+def test_foot_lock_pins_planted_feet_at_seams(library, synthesised):
+    sk = library.skeleton
+    feet = foot_joints(sk)
+    locked = player_motions(synthesised, library)
+    free = player_motions(synthesised, library, lock_feet_at_seams=False)
+    slide_locked = slide_free = 0.0
+    for pid, m in locked.items():
+        if not m.seams:
+            continue
+        a = forward_positions(sk, m.root_positions, m.rotations)
+        b = forward_positions(sk, free[pid].root_positions, free[pid].rotations)
+        raw = m.raw_positions
+        for s in m.seams:
+            lo, hi = max(1, s - 10), min(len(a) - 1, s + 10)
+            for j in feet:
+                planted = raw[lo:hi, j, 2] < 0.05
+                step_a = np.linalg.norm(np.diff(a[lo - 1:hi, j, :2], axis=0), axis=1)
+                step_b = np.linalg.norm(np.diff(b[lo - 1:hi, j, :2], axis=0), axis=1)
+                slide_locked += float(step_a[planted].sum())
+                slide_free += float(step_b[planted].sum())
+    print(f"planted-foot travel at seams: locked {slide_locked:.3f} m, unlocked {slide_free:.3f} m")
+    assert slide_locked <= slide_free + 1e-6
+    # the lock never breaks the root contract
+    for q in synthesised["players"]:
+        m = locked[q["id"]]
+        assert np.allclose(m.root_positions[:, :2], np.asarray(q["root_path"])[:, :2], atol=0.05)

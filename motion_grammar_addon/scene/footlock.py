@@ -1,0 +1,136 @@
+"""Foot locking around seams: keep a foot that is planted in the capture planted in the scene.
+
+Stitching spreads a seam's pose difference over a few frames, which slides a foot that the
+capture had planted. Around every seam, the frames where a foot is planted in the unstitched
+clips (toe within 5 cm of the floor, toe moving < 2.5 cm per frame) get their ankle pinned to
+where it was when the contact began, with an analytic two-bone IK on hip-knee-ankle (the
+knee stays in its plane, the foot keeps its world orientation). IK weights ramp in and out
+over ``RAMP`` frames so locking itself never pops.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..motion.rotations import quat_inv, quat_mul
+from ._quat import quat_nlerp
+from .kinematics import forward_positions, joint_index
+from .metrics import CONTACT_HEIGHT, SKATE_STEP
+
+RAMP = 3
+
+
+def _rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Shortest-arc quaternions (F, 4) turning directions a (F, 3) onto b (F, 3)."""
+    a = a / np.linalg.norm(a, axis=-1, keepdims=True)
+    b = b / np.linalg.norm(b, axis=-1, keepdims=True)
+    w = 1.0 + np.sum(a * b, axis=-1, keepdims=True)
+    q = np.concatenate([w, np.cross(a, b)], axis=-1)
+    bad = w[:, 0] < 1e-8                      # opposite: any perpendicular axis
+    if bad.any():
+        perp = np.cross(a[bad], np.array([1.0, 0.0, 0.0]))
+        perp[np.linalg.norm(perp, axis=1) < 1e-6] = [0.0, 1.0, 0.0]
+        q[bad] = np.concatenate([np.zeros((bad.sum(), 1)), perp], axis=1)
+    return q / np.linalg.norm(q, axis=-1, keepdims=True)
+
+
+def _legs(skeleton) -> list[tuple[int, int, int, int]]:
+    out = []
+    for side in ("Left", "Right"):
+        ids = [joint_index(skeleton, f"{side}UpLeg"), joint_index(skeleton, f"{side}Leg"),
+               joint_index(skeleton, f"{side}Foot"),
+               joint_index(skeleton, f"{side}Toe", f"{side}ToeBase")]
+        if all(i is not None for i in ids):
+            out.append(tuple(ids))
+    return out
+
+
+def contact_runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """Inclusive [start, end] runs of True in a boolean array."""
+    runs, f = [], 0
+    while f < len(mask):
+        if mask[f]:
+            g = f
+            while g + 1 < len(mask) and mask[g + 1]:
+                g += 1
+            runs.append((f, g))
+            f = g + 1
+        else:
+            f += 1
+    return runs
+
+
+def lock_feet(skeleton, root: np.ndarray, rot: np.ndarray, raw_positions: np.ndarray,
+              seams: list[int], radius: int) -> np.ndarray:
+    """Return rotations with planted feet pinned near ``seams`` (root is left untouched)."""
+    legs = _legs(skeleton)
+    if not legs or not seams:
+        return rot
+    frames = len(root)
+    window = np.zeros(frames, dtype=bool)
+    for s in seams:
+        window[max(0, s - radius - 1):min(frames, s + radius + 1)] = True
+    parents = np.asarray(skeleton.parents)
+    rot = rot.copy()
+    for hip, knee, ankle, toe in legs:
+        toe_raw = raw_positions[:, toe]
+        speed = np.zeros(frames)
+        speed[1:] = np.linalg.norm(np.diff(toe_raw[:, :2], axis=0), axis=1)
+        speed[0] = speed[1] if frames > 1 else 0.0
+        planted = (toe_raw[:, 2] < CONTACT_HEIGHT) & (speed < SKATE_STEP) & window
+        runs = [r for r in contact_runs(planted) if r[1] > r[0]]
+        if not runs:
+            continue
+        pos, world = forward_positions(skeleton, root, rot, with_rotations=True)
+        weight = np.zeros(frames)
+        target = pos[:, ankle].copy()
+        foot_q = world[:, ankle].copy()
+        for a, b in runs:
+            anchor = pos[a, ankle, :2].copy()
+            anchor_q = world[a, ankle].copy()
+            target[a:b + 1, :2] = anchor
+            foot_q[a:b + 1] = anchor_q
+            weight[a:b + 1] = 1.0
+            for k in range(1, RAMP + 1):         # fade in before and out after the contact
+                w = 1.0 - k / (RAMP + 1)
+                for f in (a - k, b + k):
+                    if 0 <= f < frames and weight[f] < w:
+                        weight[f] = w
+                        target[f, :2] = anchor
+                        foot_q[f] = anchor_q
+        idx = np.flatnonzero(weight > 0)
+        if not idx.size:
+            continue
+        H, K, A = pos[idx, hip], pos[idx, knee], pos[idx, ankle]
+        w = weight[idx, None]
+        T = A * (1 - w) + target[idx] * w
+        l1 = np.linalg.norm(K - H, axis=1)
+        l2 = np.linalg.norm(A - K, axis=1)
+        d_vec = T - H
+        d = np.clip(np.linalg.norm(d_vec, axis=1), np.abs(l1 - l2) + 1e-4, l1 + l2 - 1e-4)
+        axis = d_vec / np.linalg.norm(d_vec, axis=1, keepdims=True)
+        # knee in the plane of hip, target and the current knee
+        pole = (K - H) - np.sum((K - H) * axis, axis=1, keepdims=True) * axis
+        pole_n = np.linalg.norm(pole, axis=1, keepdims=True)
+        fallback = np.cross(axis, np.array([0.0, 0.0, 1.0]))
+        pole = np.where(pole_n > 1e-6, pole / np.maximum(pole_n, 1e-9), fallback)
+        cos_h = np.clip((l1 ** 2 + d ** 2 - l2 ** 2) / (2 * l1 * d), -1.0, 1.0)
+        K_new = H + axis * (l1 * cos_h)[:, None] + pole * (l1 * np.sqrt(1 - cos_h ** 2))[:, None]
+        r1 = _rotation_between(K - H, K_new - H)
+        A_after = K_new + _rotate(r1, A - K)
+        r2 = _rotation_between(A_after - K_new, T - K_new)
+        w_hip_parent = world[idx, parents[hip]]
+        w_up = world[idx, hip]
+        w_leg = world[idx, knee]
+        w_foot = quat_nlerp(world[idx, ankle], foot_q[idx], w)   # planted foot keeps its angle
+        w_up_new = quat_mul(r1, w_up)
+        w_leg_new = quat_mul(r2, quat_mul(r1, w_leg))
+        rot[idx, hip] = quat_mul(quat_inv(w_hip_parent), w_up_new)
+        rot[idx, knee] = quat_mul(quat_inv(w_up_new), w_leg_new)
+        rot[idx, ankle] = quat_mul(quat_inv(w_leg_new), w_foot)
+    return rot
+
+
+def _rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    from ..motion.rotations import quat_rotate
+    return quat_rotate(q, v)

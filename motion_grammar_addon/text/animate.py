@@ -1,0 +1,128 @@
+"""A script to a scene plan: read, stage, and sample with the multi-level MCMC (thesis 5.4).
+
+The scene's plausibility adds chapter 5's word factor to chapter 3's terms:
+-log P = neg_log_p(synthesis) + w_word * sum -log P(m|w). The first sample takes the most
+probable motion label of every verb; a relabelling jump Q_w then redraws one verb's label
+from its posterior (restricted to the labels its role allows), re-stages and re-samples the
+scene (the inner Q_M/Q_I clip swaps are the synthesiser's), and accepts by the Metropolis-
+Hastings rule with the proposal ratio of the two labels. The best scene found within the time
+limit is returned; its plan is the same ``plan@1`` as ``synthesize`` writes, with a ``text``
+section (script, per-verb choices, f_word) so the Blender side and batch rendering take it
+unchanged.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Callable, Mapping
+
+import numpy as np
+
+from ..errors import DiagramError, SynthesisError, TextError
+from .extract import extract_script
+from .mapping import MotionPrior, VerbMapper
+from .model import ParsedScript, Problem
+from .staging import Staging, choose_labels, stage_script
+
+log = logging.getLogger(__name__)
+WORD_WEIGHT = 1.0
+
+
+@dataclass
+class ScriptResult:
+    plan: dict
+    parsed: ParsedScript
+    staging: Staging
+    problems: list[Problem]
+    feasible: bool
+    seconds: float
+    energy: float
+    relabels: dict = field(default_factory=dict)
+
+
+def _energy(result, staging: Staging) -> float:
+    return float(result.neg_log_p) + WORD_WEIGHT * staging.f_word_energy
+
+
+def animate_script(text: str, library, *, grammar="basketball",
+                   scene: Mapping[str, tuple[float, float]] | None = None,
+                   priors: Mapping[str, MotionPrior] | None = None, seed: int = 0,
+                   time_limit: float = 5.0, relabel_jumps: int = 2,
+                   mapper: VerbMapper | None = None, init: dict | None = None,
+                   progress: Callable[[dict], None] | None = None, cancel=None,
+                   name: str = "Script") -> ScriptResult:
+    """Plan for ``text`` (see the module docstring). ``init`` is an earlier plan of the same
+    script (incremental update after an edit)."""
+    from ..synthesis import synthesize
+    started = time.perf_counter()
+    parsed = extract_script(text)
+    if not any(c.actions for c in parsed.characters):
+        raise TextError("the script has no action a character can perform",
+                        hint="; ".join(str(p) for p in parsed.problems) or
+                        "write sentences like 'A1 passes the ball to A2.'")
+    if mapper is None:
+        mapper = VerbMapper(sorted(library.terminals()))
+    rng = np.random.default_rng(seed)
+    labels = choose_labels(parsed, mapper, priors)
+    jumps = max(0, relabel_jumps)
+    first_share = 0.6 if jumps else 1.0      # the first scene gets most of the time
+
+    def run(current_labels, limit, init_plan=None):
+        staging = stage_script(parsed, mapper, scene, current_labels, name=name)
+        result = synthesize(staging.diagram, library, grammar, seed=seed, time_limit=limit,
+                            chains=2, init=init_plan, progress=progress, cancel=cancel)
+        return staging, result
+
+    try:
+        staging, result = run(labels, time_limit * first_share, init)
+    except DiagramError as exc:
+        raise TextError("the script describes a play that cannot happen: "
+                        + "; ".join(exc.problems or [exc.message]),
+                        hint="check who has the ball and who passes to whom") from exc
+    best = (staging, result, labels)
+    current = best
+    stats = {"proposed": 0, "accepted": 0}
+    choices = [k for k, v in labels.items() if len(v[3]) > 1]
+    for _ in range(jumps):
+        if not choices or (cancel is not None and cancel.cancelled):
+            break
+        remaining = time_limit - (time.perf_counter() - started)
+        if remaining < 0.5:
+            break
+        key = choices[int(rng.integers(len(choices)))]
+        label, p, post, allowed = current[2][key]
+        pick = int(rng.choice(len(allowed), p=post))
+        if allowed[pick] == label:
+            continue
+        proposal = dict(current[2])
+        proposal[key] = (allowed[pick], float(post[pick]), post, allowed)
+        stats["proposed"] += 1
+        try:
+            staging2, result2 = run(proposal, remaining / (jumps - stats["proposed"] + 1))
+        except (DiagramError, SynthesisError) as exc:
+            log.info("relabelling %s as %s gives no play: %s", key, allowed[pick], exc)
+            continue
+        # q(old | new) / q(new | old) = P(old label) / P(new label) under the same posterior
+        log_q = math.log(max(p, 1e-12)) - math.log(max(float(post[pick]), 1e-12))
+        delta = _energy(result2, staging2) - _energy(current[1], current[0])
+        if math.log(max(rng.random(), 1e-300)) < -delta + log_q:
+            current = (staging2, result2, proposal)
+            stats["accepted"] += 1
+            if (not best[1].feasible and result2.feasible) or (
+                    result2.feasible == best[1].feasible
+                    and _energy(result2, staging2) < _energy(best[1], best[0])):
+                best = current
+    staging, result, _ = best
+    plan = dict(result.plan)
+    plan["text"] = {"script": text, "sentences": parsed.sentences,
+                    "chains": parsed.to_json()["characters"], "choices": staging.choices,
+                    "places": staging.places, "domain": staging.domain,
+                    "f_word": round(staging.f_word_energy, 6),
+                    "problems": [p.to_json() for p in parsed.problems + staging.problems]}
+    return ScriptResult(plan=plan, parsed=parsed, staging=staging,
+                        problems=parsed.problems + staging.problems,
+                        feasible=result.feasible, seconds=time.perf_counter() - started,
+                        energy=_energy(result, staging), relabels=stats)

@@ -1,0 +1,299 @@
+"""Action chains -> a tactics diagram the synthesiser can build (thesis 5.3-5.4).
+
+A script says who does what, to whom and where; a diagram says the same with players,
+paths, passes, shots, screens and feints, so text and sketch meet in one model and the same
+multi-level MCMC builds the scene under the basketball grammar (a basketball script cannot
+make a defender shoot). Each verb's motion label is chosen from P(m|w) (``VerbMapper``)
+among the labels its role allows (an interaction needs a label with a partner side), and
+the label decides the element:
+
+| label                                   | element                                     |
+|-----------------------------------------|---------------------------------------------|
+| walk, run, dribble                      | ``move`` along a path to the target         |
+| pass                                    | ``pass`` to the object character            |
+| shoot, layup, fake_shot(as a shot)      | ``shoot``                                   |
+| screen, push, block (with an object)    | ``screen`` on the object (who defends)      |
+| guard (with an object)                  | the subject defends and ``marks`` the object|
+| feint, pivot_left, pivot_right          | ``feint`` along a short path                |
+| idle, hold                              | nothing drawn (standing)                    |
+
+Places: a ``scene`` mapping (name -> [x, y]) from the user or the Blender scene, then the
+court's landmarks (rim, corner, wing, elbow, free throw line, top of the key, baseline,
+half court, paint); any other place gets a free spot on the court and a problem saying so.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import re
+from dataclasses import dataclass, field
+from typing import Mapping
+
+import numpy as np
+
+from ..tactics import court
+from .extract import PLAYER_ID
+from .mapping import MotionPrior, VerbMapper
+from .model import ParsedScript, Problem, ScriptAction
+
+log = logging.getLogger(__name__)
+
+MOVE_LABELS = frozenset({"walk", "run", "dribble"})
+SHOT_LABELS = frozenset({"shoot", "layup"})
+CONTACT_LABELS = frozenset({"screen", "push", "block"})
+FEINT_LABELS = frozenset({"feint", "pivot_left", "pivot_right", "fake_shot"})
+STILL_LABELS = frozenset({"idle", "hold"})   # catch only as the passive side of a pass
+# Labels a verb may take, by its role in the sentence.
+WITH_OBJECT = frozenset({"pass", "guard"}) | CONTACT_LABELS
+WITHOUT_OBJECT = MOVE_LABELS | SHOT_LABELS | FEINT_LABELS | STILL_LABELS
+STEP_LENGTH = 3.0        # metres walked when a move names no place
+FEINT_LENGTH = 1.5
+# Offensive and defensive spots for characters the script does not place.
+OFFENSE_SPOTS = [(0.0, 7.8), (4.6, 5.2), (-4.6, 5.2), (5.8, 0.6), (-5.8, 0.6), (2.0, 9.5)]
+
+
+def _landmarks(side: float) -> dict[str, tuple[float, float]]:
+    """Court places by name; ``side`` (+1 or -1) picks the near corner, wing or elbow."""
+    ft = court.FREE_THROW_LINE_Y
+    return {
+        "rim": (0.0, 1.0), "basket": (0.0, 1.0), "hoop": (0.0, 1.0), "goal": (0.0, 1.0),
+        "paint": (0.0, 2.4), "lane": (0.0, 2.4), "key": (0.0, 2.4), "post": (side * 1.8, 1.6),
+        "free throw line": (0.0, ft), "line": (0.0, ft), "foul line": (0.0, ft),
+        "elbow": (side * court.KEY_WIDTH / 2, ft), "top": (0.0, 7.6),
+        "top of the key": (0.0, 7.6), "arc": (0.0, 7.0), "three point line": (0.0, 7.0),
+        "corner": (side * 6.8, -0.7), "wing": (side * 5.0, 4.8), "baseline": (side * 3.0, -1.0),
+        "half court": (0.0, 11.6), "halfcourt": (0.0, 11.6), "center": (0.0, 11.6),
+        "sideline": (side * 7.0, 6.0), "bench": (side * 7.0, 10.5),
+    }
+
+
+def canonical_place(name: str) -> str:
+    """"the free-throw line" -> "free throw line", "three-point line" -> "three point line"."""
+    return re.sub(r"[\s\-]+", " ", name.lower().replace("the ", "")).strip()
+
+
+@dataclass
+class Staging:
+    """The diagram built from a script, with the motion chosen for every action."""
+
+    diagram: dict
+    choices: list[dict] = field(default_factory=list)    # per action: character, verb, label, p
+    problems: list[Problem] = field(default_factory=list)
+    places: dict[str, list[float]] = field(default_factory=dict)
+    domain: str = "basketball"
+
+    @property
+    def f_word_energy(self) -> float:
+        """-log f_word = -sum log P(m|w) over the script's actions."""
+        return float(-sum(math.log(max(c["p"], 1e-12)) for c in self.choices))
+
+
+def is_basketball(parsed: ParsedScript) -> bool:
+    names = [c.name for c in parsed.characters]
+    places = {canonical_place(o) for o in parsed.objects}
+    return any(PLAYER_ID.match(n) for n in names) or bool(
+        places & {"rim", "basket", "hoop", "paint", "free throw line", "corner", "wing"})
+
+
+class _Stage:
+    """Builds the diagram element by element, tracking where each character is."""
+
+    def __init__(self, parsed: ParsedScript, scene: Mapping[str, tuple[float, float]]):
+        self.parsed = parsed
+        self.scene = {canonical_place(k): tuple(map(float, v)) for k, v in scene.items()}
+        self.problems: list[Problem] = []
+        self.places: dict[str, list[float]] = {}
+        self.teams: dict[str, str] = {}
+        self.marks: dict[str, str] = {}
+        self.position: dict[str, np.ndarray] = {}
+        self.elements: list[dict] = []
+        self._free = iter([(x, y) for y in (9.0, 3.0, 6.0, 11.0) for x in (-3.5, 3.5, 0.0)])
+
+    def place(self, name: str, near: np.ndarray, sentence: int) -> np.ndarray:
+        key = canonical_place(name)
+        if key in self.scene:
+            point = self.scene[key]
+        elif key in self.parsed_characters:
+            point = tuple(self.position[key]) if key in self.position else None
+        else:
+            point = None
+        if point is None:
+            side = 1.0 if near[0] >= 0 else -1.0
+            marks = _landmarks(side)
+            head = key.split()[-1]
+            point = marks.get(key) or marks.get(head)
+            if point is None:
+                point = next(self._free, (0.0, 6.0))
+                self.scene[key] = point
+                self.problems.append(Problem(sentence, name, "not in the scene; placed at "
+                                             f"({point[0]:.1f}, {point[1]:.1f}) on the court"))
+        self.places[name] = [round(point[0], 3), round(point[1], 3)]
+        return np.asarray(point, dtype=float)
+
+    @property
+    def parsed_characters(self) -> set[str]:
+        return {c.name.lower() for c in self.parsed.characters}
+
+
+PATH_PREPS = frozenset({"to", "toward", "towards", "into", "past", "through", "across",
+                        "along", "around", "after", "onto"})
+
+
+def _allowed(action: ScriptAction, mapper_labels: list[str]) -> list[str]:
+    """Labels the action's role allows: an interaction needs a partner side; a verb that
+    goes somewhere ("cuts to the basket") is locomotion."""
+    if action.object and not action.passive:
+        pool = WITH_OBJECT
+    elif any(t.prep in PATH_PREPS for t in action.targets):
+        pool = MOVE_LABELS
+    else:
+        pool = WITHOUT_OBJECT
+    allowed = [label for label in mapper_labels if label in pool]
+    return allowed or [label for label in mapper_labels if label in WITHOUT_OBJECT]
+
+
+def choose_labels(parsed: ParsedScript, mapper: VerbMapper,
+                  priors: Mapping[str, MotionPrior] | None = None,
+                  rng: np.random.Generator | None = None,
+                  ) -> dict[tuple[str, int], tuple[str, float, np.ndarray, list[str]]]:
+    """Per (character, action index): (label, P(label|verb), posterior, labels) from the
+    posterior restricted to the labels the action's role allows; the most probable label,
+    or one drawn from the posterior when ``rng`` is given (the Q_w relabelling jump)."""
+    out = {}
+    for character in parsed.characters:
+        prior = (priors or {}).get(character.name)
+        for k, action in enumerate(character.actions):
+            if action.passive:
+                continue
+            allowed = _allowed(action, mapper.labels)
+            mapping = mapper.map(action.phrase, prior)
+            idx = [mapper.labels.index(l) for l in allowed]
+            post = mapping.posterior[idx]
+            post = post / post.sum()
+            pick = int(rng.choice(len(idx), p=post)) if rng is not None else int(np.argmax(post))
+            out[(character.name, k)] = (allowed[pick], float(post[pick]), post, allowed)
+    return out
+
+
+def stage_script(parsed: ParsedScript, mapper: VerbMapper,
+                 scene: Mapping[str, tuple[float, float]] | None = None,
+                 labels: Mapping[tuple[str, int], tuple] | None = None,
+                 name: str = "Script") -> Staging:
+    """The diagram for a parsed script (see the module docstring)."""
+    labels = labels if labels is not None else choose_labels(parsed, mapper)
+    stage = _Stage(parsed, scene or {})
+    # Teams: defenders by id (D1) or by role (guards someone, is screened or pushed).
+    for character in parsed.characters:
+        team = "offense"
+        if re.match(r"^D\d", character.name):
+            team = "defense"
+        stage.teams[character.name] = team
+    for (who, k), (label, *_rest) in labels.items():
+        action = parsed.character(who).actions[k]
+        if label == "guard" and action.object:
+            stage.teams[who] = "defense"
+            stage.marks[who] = action.object
+        elif label in CONTACT_LABELS and action.object:
+            stage.teams[action.object] = "defense"
+    # Start spots: named in the scene, else standard offensive spots, defenders beside marks.
+    spots = iter(OFFENSE_SPOTS)
+    for character in parsed.characters:
+        key = canonical_place(character.name)
+        if key in stage.scene:
+            stage.position[character.name] = np.asarray(stage.scene[key], float)
+        elif stage.teams[character.name] == "offense":
+            stage.position[character.name] = np.asarray(next(spots, (0.0, 9.0)), float)
+    for character in parsed.characters:
+        if character.name in stage.position:
+            continue
+        partner = "A" + character.name[1:] if re.match(r"^D\d", character.name) else None
+        mark = stage.marks.get(character.name) or (
+            partner if partner in stage.position else None) or next(
+            (c.name for c in parsed.characters if stage.teams[c.name] == "offense"), None)
+        at = stage.position.get(mark, np.array([0.0, 6.0]))
+        toward_rim = -at / max(np.linalg.norm(at), 1e-6)
+        stage.position[character.name] = at + 1.2 * toward_rim
+    players = [{"id": _player_id(c.name), "team": stage.teams[c.name],
+                "at": [round(float(v), 3) for v in stage.position[c.name]]}
+               for c in parsed.characters]
+    for p, c in zip(players, parsed.characters):
+        if c.name in stage.marks:
+            p["marks"] = _player_id(stage.marks[c.name])
+    # Elements in script order (sentence, then the reader's order within it).
+    timeline = sorted(((a.sentence, a.order, c.name, k) for c in parsed.characters
+                       for k, a in enumerate(c.actions) if not a.passive))
+    choices = []
+    for sentence, _order, who, k in timeline:
+        action = parsed.character(who).actions[k]
+        label, p, _post, _allowed_labels = labels[(who, k)]
+        choices.append({"character": who, "verb": action.phrase, "label": label,
+                        "p": round(p, 6), "sentence": sentence})
+        element = _element_for(stage, who, action, label)
+        if element is not None:
+            stage.elements.append(element)
+    diagram = {"format": "motion-grammar/diagram@1", "name": name, "court": "fiba-half",
+               "players": players, "elements": stage.elements}
+    return Staging(diagram, choices, stage.problems, stage.places,
+                   "basketball" if is_basketball(parsed) else "everyday")
+
+
+def _player_id(name: str) -> str:
+    """Diagram ids are 1-16 letters, digits, ``_`` or ``-``."""
+    return re.sub(r"[^A-Za-z0-9_\-]", "_", name)[:16] or "P"
+
+
+def _target(stage: _Stage, who: str, action: ScriptAction) -> np.ndarray | None:
+    here = stage.position[who]
+    for target in action.targets:
+        if target.prep in PATH_PREPS | {"at", "near", "by"}:
+            if target.is_character:
+                other = stage.position.get(target.name)
+                if other is not None:
+                    return other + 0.8 * (here - other) / max(np.linalg.norm(here - other), 1e-6)
+            else:
+                return stage.place(target.name, here, action.sentence)
+    return None
+
+
+def _path(start: np.ndarray, end: np.ndarray) -> list[list[float]]:
+    mid = (start + end) / 2
+    return [[round(float(v), 3) for v in pt] for pt in (start, mid, end)]
+
+
+def _forward(stage: _Stage, who: str, length: float) -> np.ndarray:
+    here = stage.position[who]
+    direction = -here / max(np.linalg.norm(here), 1e-6)          # toward the rim
+    end = here + direction * min(length, max(np.linalg.norm(here) - 1.2, 0.5))
+    return end
+
+
+def _element_for(stage: _Stage, who: str, action: ScriptAction, label: str) -> dict | None:
+    pid = _player_id(who)
+    here = stage.position[who]
+    if label in MOVE_LABELS:
+        end = _target(stage, who, action)
+        if end is None:
+            end = _forward(stage, who, STEP_LENGTH)
+        if np.linalg.norm(end - here) < 0.5:
+            return None
+        stage.position[who] = end
+        return {"type": "move", "player": pid, "path": _path(here, end)}
+    if label == "pass" and action.object:
+        return {"type": "pass", "from": pid, "to": _player_id(action.object)}
+    if label in SHOT_LABELS:
+        return {"type": "shoot", "player": pid}
+    if label in CONTACT_LABELS and action.object:
+        other = stage.position[action.object]
+        gap = here - other
+        end = other + 0.7 * gap / max(np.linalg.norm(gap), 1e-6)
+        stage.position[who] = end
+        return {"type": "screen", "player": pid, "path": _path(here, end),
+                "on": _player_id(action.object)}
+    if label in FEINT_LABELS:
+        end = _target(stage, who, action)
+        if end is None:
+            end = _forward(stage, who, FEINT_LENGTH)
+        stage.position[who] = end
+        return {"type": "feint", "player": pid, "path": _path(here, end)}
+    return None

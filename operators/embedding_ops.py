@@ -1,0 +1,897 @@
+"""Motion embedding in Blender: Train embedding, Discover clips, review, Add accepted to library.
+
+Train embedding reads the scene library's source folders (or a chosen folder) and trains the
+engine's stacked autoencoder and heads (``embedding.train.train_from_sources``) in a worker
+thread that never touches bpy (``TrainingJob``). A modal timer shows stage, epoch, loss and
+elapsed time in the status bar and the panel; Esc or the panel's Cancel stops it through
+``TrainConfig.cancelled``. The worker writes a ``.partial`` file that the main thread moves
+into place only on success, so a failed or cancelled run changes nothing. In background mode
+(no timers, no modal handlers) ``execute`` runs the same job and waits.
+
+Discover clips runs the model (the scene's, else the shipped one) on a long take: the active
+armature's take (imported here, which records its source BVH path on the object and Action)
+or a BVH file chosen in the file browser (imported as an armature + Action when no armature of
+the scene holds it). Everything that can fail (model, skeleton check, reading) happens before
+the scene is touched. Proposed clips appear as timeline markers ``"<terminal> <confidence>"``
+at their first frame and in the panel's list, where each is accepted, relabelled (the basketball
+grammar's terminals) or rejected. Add accepted to library appends them to a labels CSV
+(``file,start,end,label,event_frame``, source BVH frames) beside the .blend and imports it as a
+library source through ``blender_io.library_store.import_sources``: clip ids are
+``<take>:<start>-<end>:<label>``, so a second press adds nothing.
+
+Timeline frame of take frame ``f`` (0-based, as in ``.lab`` files) = ``take_frame_start + f``.
+"""
+
+from __future__ import annotations
+
+import csv
+import logging
+import os
+import queue
+import re
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import bpy
+from bpy.props import (BoolProperty, CollectionProperty, EnumProperty, FloatProperty,
+                       IntProperty, PointerProperty, StringProperty)
+from bpy_extras.io_utils import ImportHelper
+
+from ..blender_io import actions as actions_mod
+from ..blender_io import armature as armature_mod
+from ..blender_io import library_store
+from ..motion_grammar_addon.errors import LibraryError, MotionGrammarError
+from ..motion_grammar_addon.library.terminals import BASKETBALL_TERMINALS
+
+log = logging.getLogger(__name__)
+
+TAKE_SOURCE_PROP = "mg_take_source"          # absolute BVH path, on the take object and Action
+TAKE_FRAME_START_PROP = "mg_take_frame_start"
+TAKES_COLLECTION = "Motion Grammar Takes"
+TAKE_FRAME_START = 1
+MODEL_SUFFIX = ".mgemb"
+DISCOVERED_CSV_SUFFIX = "_discovered_clips.csv"
+CSV_HEADER = ("file", "start", "end", "label", "event_frame")
+
+_TERMINAL_ITEMS = [(t, t.replace("_", " "), f"Label the clip '{t}'") for t in BASKETBALL_TERMINALS]
+_STATE_ITEMS = [
+    ('PENDING', "Pending", "Not reviewed yet", 'RADIOBUT_OFF', 0),
+    ('ACCEPTED', "Accept", "Add this clip to the library", 'CHECKMARK', 1),
+    ('REJECTED', "Reject", "Do not use this clip", 'X', 2),
+]
+
+
+# ====================================================================== worker (no bpy)
+@dataclass
+class TrainInputs:
+    """Everything the worker needs: plain paths and numbers."""
+
+    sources: list[Path]
+    out: Path
+    epochs: int = 12
+    seed: int = 0
+    code_size: int = 2
+
+
+@dataclass
+class TrainProgress:
+    message: str = ""
+    fraction: float = 0.0
+    stage: str = ""
+    epoch: int = 0
+    epochs: int = 0
+    loss: float | None = None
+    elapsed: float = 0.0
+
+
+_EPOCH_RE = re.compile(r"^(?P<stage>.+?): epoch (?P<epoch>\d+)/(?P<epochs>\d+) loss (?P<loss>\S+)$")
+
+
+def parse_progress(message: str, fraction: float, into: TrainProgress) -> TrainProgress:
+    """Fold one engine progress message (``"layer 2: epoch 3/12 loss 0.1234"``, ``"read
+    x.bvh"``) into ``into``."""
+    into.message, into.fraction = message, max(0.0, min(1.0, float(fraction)))
+    match = _EPOCH_RE.match(message)
+    if match:
+        into.stage = match["stage"]
+        into.epoch, into.epochs = int(match["epoch"]), int(match["epochs"])
+        try:
+            into.loss = float(match["loss"])
+        except ValueError:
+            into.loss = None
+    elif message.startswith("read "):
+        into.stage = "reading takes"
+    return into
+
+
+def partial_path(out: Path) -> Path:
+    return out.with_name(out.name + ".partial")
+
+
+class TrainingJob:
+    """Train on a thread; states: idle, running, done, failed, cancelled. Never touches bpy.
+
+    The model is written to ``partial_path(out)``; ``commit()`` (main thread) moves it to
+    ``out`` and ``discard()`` removes it, so only a finished, uncancelled run replaces a model.
+    """
+
+    def __init__(self, inputs: TrainInputs) -> None:
+        self.inputs = inputs
+        self.progress = TrainProgress(epochs=inputs.epochs)
+        self.state = "idle"
+        self.error: BaseException | None = None
+        self.info: dict = {}
+        self._cancel = threading.Event()
+        self._queue: queue.Queue = queue.Queue()
+        self._thread: threading.Thread | None = None
+        self._started = 0.0
+
+    # ---- worker side
+    def _run(self) -> None:
+        from ..motion_grammar_addon.embedding.model import Cancelled, TrainConfig
+        from ..motion_grammar_addon.embedding.train import train_from_sources
+        try:
+            cfg = TrainConfig(epochs=self.inputs.epochs, seed=self.inputs.seed, threads=1,
+                              code_size=self.inputs.code_size,
+                              progress=lambda m, f: self._queue.put(("progress", (m, f))),
+                              cancelled=self._cancel.is_set)
+            model, _held = train_from_sources(self.inputs.sources, cfg)
+            if self._cancel.is_set():
+                raise Cancelled("after training")
+            model.save(partial_path(self.inputs.out))
+            self._queue.put(("done", dict(model.info, terminals=list(model.terminals))))
+        except Cancelled:
+            self._queue.put(("cancelled", None))
+        except BaseException as exc:   # reported on the main thread
+            self._queue.put(("failed", exc))
+
+    # ---- main-thread side
+    def start(self) -> "TrainingJob":
+        self.state = "running"
+        self._started = time.perf_counter()
+        self._thread = threading.Thread(target=self._run, name="motion-grammar-embedding",
+                                        daemon=True)
+        self._thread.start()
+        return self
+
+    def cancel(self) -> None:
+        self._cancel.set()
+
+    @property
+    def cancel_requested(self) -> bool:
+        return self._cancel.is_set()
+
+    def poll(self, timeout: float = 0.0) -> str:
+        """Drain worker messages; returns the state. ``timeout`` waits for the first one."""
+        self.progress.elapsed = time.perf_counter() - self._started
+        block = timeout > 0
+        while True:
+            try:
+                kind, payload = self._queue.get(block=block, timeout=timeout if block else None)
+            except queue.Empty:
+                break
+            block = False
+            if kind == "progress":
+                parse_progress(payload[0], payload[1], self.progress)
+            elif kind == "done":
+                self.info = payload
+                self.state = "cancelled" if self._cancel.is_set() else "done"
+            elif kind == "cancelled":
+                self.state = "cancelled"
+            elif kind == "failed":
+                self.error, self.state = payload, "failed"
+        return self.state
+
+    def wait(self, poll_interval: float = 0.1) -> str:
+        while self.poll(timeout=poll_interval) == "running":
+            pass
+        if self._thread is not None:
+            self._thread.join(timeout=5.0)
+        return self.state
+
+    def commit(self) -> Path:
+        os.replace(partial_path(self.inputs.out), self.inputs.out)
+        return self.inputs.out
+
+    def discard(self) -> None:
+        for path in (partial_path(self.inputs.out),
+                     partial_path(self.inputs.out).with_suffix(".partial.tmp")):
+            if path.exists():
+                path.unlink()
+
+
+# ====================================================================== engine side, main thread
+@dataclass
+class TakeProposals:
+    """The model's proposed clips of one take, in the take's own (source BVH) frames."""
+
+    path: Path
+    source_frames: int
+    source_fps: float
+    clips: list = field(default_factory=list)     # embedding.discover.ProposedClip
+    model_path: str = ""
+
+
+def to_source_frames(frames, tpose_dropped: bool, ratio: float, source_frames: int) -> list[int]:
+    """Frames of the prepared (T-pose dropped, 30 fps) motion -> frames of the BVH file."""
+    offset = 1 if tpose_dropped else 0
+    return [min(source_frames - 1, offset + int(round(f * ratio))) for f in frames]
+
+
+def propose_clips(path: Path, model_path: str | None = None, min_length: int = 6) -> TakeProposals:
+    """Run the embedding on a BVH take (the engine's ``embed discover``), frames mapped back
+    to the file. Raises ``MissingDependencyError`` without torch, ``LibraryError`` for a
+    model of another skeleton, ``BVHError`` for a bad file."""
+    from ..motion_grammar_addon.embedding.bundle import load_model
+    from ..motion_grammar_addon.embedding.corpus import FPS, prepare_motion
+    from ..motion_grammar_addon.embedding.discover import ProposedClip, discover
+    from ..motion_grammar_addon.motion import read_bvh
+    from ..motion_grammar_addon.motion.bvh import has_converter_tpose
+
+    model = load_model(model_path or None)
+    raw = read_bvh(path)
+    model.check_skeleton(raw.skeleton, where=str(path))
+    prepared = prepare_motion(raw)
+    seg, probs = model.predict_motion(prepared, where=str(path))
+    clips = discover(seg, probs, model.terminals, min_length=min_length)
+    tpose = has_converter_tpose(raw)
+    ratio = raw.fps / FPS if abs(raw.fps - FPS) > 1e-3 else 1.0
+    if tpose or ratio != 1.0:
+        mapped = []
+        for c in clips:
+            start, end = to_source_frames([c.start, c.end], tpose, ratio, raw.num_frames)
+            mapped.append(ProposedClip(start, end, c.terminal, c.confidence))
+        clips = mapped
+    return TakeProposals(Path(path), raw.num_frames, raw.fps, clips,
+                         model_path=str(model_path or ""))
+
+
+# ====================================================================== stored data (RNA)
+def _scene_of(item):
+    return item.id_data if isinstance(item.id_data, bpy.types.Scene) else bpy.context.scene
+
+
+def _on_review_change(item, context) -> None:
+    scene = _scene_of(item)
+    if not settings_of(scene).bulk_update:
+        sync_markers(scene)
+
+
+def _on_active_change(props, context) -> None:
+    scene = _scene_of(props)
+    if not 0 <= props.active_index < len(props.proposals) or props.bulk_update:
+        return
+    item = props.proposals[props.active_index]
+    scene.frame_current = props.take_frame_start + item.start
+    for marker in scene.timeline_markers:
+        marker.select = marker.name == item.marker and marker.frame == marker_frame(props, item)
+
+
+class MG_ProposedClip(bpy.types.PropertyGroup):
+    """One clip proposed by the embedding; frames are the take's (source BVH) frames."""
+
+    start: IntProperty(name="Start", description="First frame in the take (0-based)")
+    end: IntProperty(name="End", description="Last frame in the take (inclusive)")
+    proposed: StringProperty(name="Proposed", description="Terminal the model proposed")
+    confidence: FloatProperty(name="Confidence", min=0.0, max=1.0, precision=2,
+                              description="Mean class probability over the clip")
+    terminal: EnumProperty(name="Terminal", items=_TERMINAL_ITEMS, update=_on_review_change,
+                           description="Terminal the clip is added as (relabel here)")
+    state: EnumProperty(name="Review", items=_STATE_ITEMS, default='PENDING',
+                        update=_on_review_change)
+    marker: StringProperty(name="Marker", description="Name of this clip's timeline marker")
+    added_clip: StringProperty(name="Library clip",
+                               description="Id of the library clip made from it (once added)")
+
+
+class MG_EmbeddingProps(bpy.types.PropertyGroup):
+    """Embedding settings, the live training status and the clips under review."""
+
+    model_file: StringProperty(
+        name="Model", subtype='FILE_PATH',
+        description="Embedding model (.mgemb); empty: the model shipped with the extension")
+    train_folder: StringProperty(
+        name="Folder", subtype='DIR_PATH',
+        description="Train on this folder (SNU layout or BVH files); empty: the library's sources")
+    train_out: StringProperty(
+        name="Save as", subtype='FILE_PATH',
+        description="Where the trained model goes; empty: beside the library file")
+    epochs: IntProperty(name="Epochs", default=12, min=1, max=500,
+                        description="Epochs per autoencoder stage (the heads get three times)")
+    seed: IntProperty(name="Seed", default=0, min=0)
+    code_size: IntProperty(name="Code size", default=2, min=1, max=32,
+                           description="Units of the autoencoder's code (thesis: 2)")
+    min_length: IntProperty(name="Min length", default=6, min=2, max=120,
+                            description="Shortest proposed clip, in frames")
+    confidence_threshold: FloatProperty(name="Threshold", default=0.6, min=0.0, max=1.0,
+                                        description="Accept confident: clips at least this sure")
+    # live training status (not saved)
+    running: BoolProperty(default=False, options={'SKIP_SAVE'})
+    cancel_requested: BoolProperty(default=False, options={'SKIP_SAVE'})
+    stage: StringProperty(default="", options={'SKIP_SAVE'})
+    epoch: IntProperty(default=0, options={'SKIP_SAVE'})
+    epochs_of_stage: IntProperty(default=0, options={'SKIP_SAVE'})
+    loss: FloatProperty(default=0.0, options={'SKIP_SAVE'})
+    fraction: FloatProperty(default=0.0, min=0.0, max=1.0, subtype='FACTOR',
+                            options={'SKIP_SAVE'})
+    elapsed: FloatProperty(default=0.0, options={'SKIP_SAVE'})
+    status: StringProperty(default="")
+    # clips under review
+    take_file: StringProperty(name="Take", subtype='FILE_PATH')
+    take_object: PointerProperty(name="Take armature", type=bpy.types.Object)
+    take_frame_start: IntProperty(default=TAKE_FRAME_START)
+    discovered_with: StringProperty(name="Discovered with", description="Model used")
+    proposals: CollectionProperty(type=MG_ProposedClip)
+    active_index: IntProperty(name="Clip", default=0, update=_on_active_change)
+    bulk_update: BoolProperty(default=False, options={'SKIP_SAVE'})
+
+
+def settings_of(scene) -> MG_EmbeddingProps:
+    return scene.mg_embedding
+
+
+def settings(context) -> MG_EmbeddingProps:
+    return settings_of(context.scene)
+
+
+# ====================================================================== markers and review
+def marker_name(item) -> str:
+    return f"{item.terminal} {item.confidence:.2f}"
+
+
+def marker_frame(props, item) -> int:
+    return props.take_frame_start + item.start
+
+
+def _remove_markers(scene, props) -> None:
+    """Remove the markers this list made (found by the names and frames they were given)."""
+    ours = {(item.marker, marker_frame(props, item)) for item in props.proposals if item.marker}
+    for marker in list(scene.timeline_markers):
+        if (marker.name, marker.frame) in ours:
+            scene.timeline_markers.remove(marker)
+
+
+def sync_markers(scene) -> None:
+    """One marker per clip not rejected, named ``"<terminal> <confidence>"`` at its first
+    frame; markers of earlier proposals are removed (found by the names they were given)."""
+    props = settings_of(scene)
+    _remove_markers(scene, props)
+    for item in props.proposals:
+        if item.state == 'REJECTED':
+            item.marker = ""
+            continue
+        item.marker = marker_name(item)
+        scene.timeline_markers.new(item.marker, frame=marker_frame(props, item))
+
+
+def clear_proposals(scene) -> None:
+    props = settings_of(scene)
+    _remove_markers(scene, props)
+    props.bulk_update = True
+    try:
+        props.proposals.clear()
+        props.active_index = 0
+    finally:
+        props.bulk_update = False
+
+
+def show_proposals(scene, take_object, proposals: TakeProposals,
+                   frame_start: int = TAKE_FRAME_START) -> None:
+    """Replace the clips under review with ``proposals`` (markers + list), main thread."""
+    props = settings_of(scene)
+    clear_proposals(scene)
+    props.bulk_update = True
+    try:
+        props.take_file = str(proposals.path)
+        props.take_object = take_object
+        props.take_frame_start = frame_start
+        props.discovered_with = proposals.model_path or "shipped model"
+        known = set(BASKETBALL_TERMINALS)
+        for clip in proposals.clips:
+            if clip.terminal not in known:
+                raise LibraryError(f"the model proposes {clip.terminal!r}, which is no terminal "
+                                   f"of the basketball grammar", where=proposals.model_path,
+                                   hint="train the model on basketball-labelled takes")
+            item = props.proposals.add()
+            item.start, item.end = int(clip.start), int(clip.end)
+            item.proposed = clip.terminal
+            item.terminal = clip.terminal
+            item.confidence = float(clip.confidence)
+            item.state = 'PENDING'
+        props.active_index = 0
+    finally:
+        props.bulk_update = False
+    sync_markers(scene)
+
+
+def review_many(scene, action: str, threshold: float = 0.6) -> int:
+    """``ACCEPT_CONFIDENT`` (pending clips at least ``threshold`` sure), ``REJECT_PENDING``,
+    ``RESET`` (everything not yet added back to pending). Returns how many changed."""
+    props = settings_of(scene)
+    changed = 0
+    props.bulk_update = True
+    try:
+        for item in props.proposals:
+            new = item.state
+            if action == 'ACCEPT_CONFIDENT' and item.state == 'PENDING' \
+                    and item.confidence >= threshold:
+                new = 'ACCEPTED'
+            elif action == 'REJECT_PENDING' and item.state == 'PENDING':
+                new = 'REJECTED'
+            elif action == 'RESET' and not item.added_clip:
+                new = 'PENDING'
+            if new != item.state:
+                item.state = new
+                changed += 1
+    finally:
+        props.bulk_update = False
+    sync_markers(scene)
+    return changed
+
+
+# ====================================================================== takes in the scene
+def take_source(obj) -> str:
+    """Source BVH path of an imported take armature (object or its Action), else ''."""
+    if obj is None or obj.type != 'ARMATURE':
+        return ""
+    path = obj.get(TAKE_SOURCE_PROP, "")
+    if not path and obj.animation_data and obj.animation_data.action:
+        path = obj.animation_data.action.get(TAKE_SOURCE_PROP, "")
+    return str(path)
+
+
+def _takes_collection(scene):
+    coll = bpy.data.collections.get(TAKES_COLLECTION)
+    if coll is None:
+        coll = bpy.data.collections.new(TAKES_COLLECTION)
+    if coll.name not in scene.collection.children:
+        scene.collection.children.link(coll)
+    return coll
+
+
+def find_take(scene, path: Path):
+    wanted = os.path.normpath(str(path))
+    for obj in scene.objects:
+        if take_source(obj) and os.path.normpath(take_source(obj)) == wanted:
+            return obj
+    return None
+
+
+def import_take(context, path: Path, units: str = "auto"):
+    """A long take as an armature + Action (keys at ``TAKE_FRAME_START + f``), its source
+    path recorded on both so Discover and Add to library know the file."""
+    from ..motion_grammar_addon.motion import read_bvh
+    from ..motion_grammar_addon.motion.units import UNIT_SCALE, guess_unit, to_court_frame
+
+    motion = read_bvh(path)
+    unit = guess_unit(motion.skeleton) if units == "auto" else units
+    court = to_court_frame(motion, UNIT_SCALE[unit])
+    scene = context.scene
+    obj = armature_mod.build_armature(court.skeleton, Path(path).stem,
+                                      collection=_takes_collection(scene), context=context)
+    action, slot = actions_mod.write_motion_action(court, f"MG take:{Path(path).stem}",
+                                                   frame_start=TAKE_FRAME_START,
+                                                   slot_name=obj.name)
+    actions_mod.assign_action(obj, action, slot)
+    for holder in (obj, action):
+        holder[TAKE_SOURCE_PROP] = str(path)
+        holder[TAKE_FRAME_START_PROP] = TAKE_FRAME_START
+    scene.render.fps = int(round(motion.fps)) or 30
+    scene.frame_start = TAKE_FRAME_START
+    scene.frame_end = TAKE_FRAME_START + motion.num_frames - 1
+    return obj
+
+
+# ====================================================================== library side
+def _absolute(path: str) -> str:
+    return os.path.normpath(os.path.abspath(bpy.path.abspath(path)))
+
+
+def _inside_extension(path: Path) -> bool:
+    from ..motion_grammar_addon import __file__ as engine_init
+    return Path(engine_init).resolve().parent in Path(path).resolve().parents
+
+
+def scratch_folder(scene) -> Path:
+    """Where this scene's files go: beside the .blend, else the extension's user folder."""
+    if bpy.data.filepath:
+        return Path(bpy.data.filepath).parent
+    return library_store.default_library_file(scene).parent
+
+
+def discovered_csv_path(scene) -> Path:
+    stem = Path(bpy.data.filepath).stem if bpy.data.filepath else scene.name
+    return scratch_folder(scene) / f"{stem}{DISCOVERED_CSV_SUFFIX}"
+
+
+def default_model_file(scene) -> Path:
+    """Beside the scene's library file (not the shipped one), else beside the .blend."""
+    lib_file = library_store.props(scene).library_file
+    if lib_file:
+        path = Path(bpy.path.abspath(lib_file))
+        if not _inside_extension(path):
+            return path.with_suffix(MODEL_SUFFIX)
+    stem = Path(bpy.data.filepath).stem if bpy.data.filepath else scene.name
+    return scratch_folder(scene) / f"{stem}_embedding{MODEL_SUFFIX}"
+
+
+def clip_id(path: str, start: int, end: int, label: str) -> str:
+    """The library's id of a CSV clip (``library.build``: ``<stem>:<start>-<end>:<label>``)."""
+    return f"{Path(path).stem}:{start}-{end}:{label}"
+
+
+def _read_rows(csv_path: Path) -> list[tuple[str, int, int, str, int]]:
+    if not csv_path.is_file():
+        return []
+    with csv_path.open(newline="", encoding="utf-8") as handle:
+        reader = csv.DictReader(handle)
+        return [(r["file"], int(r["start"]), int(r["end"]), r["label"],
+                 int(r.get("event_frame") or -1)) for r in reader]
+
+
+def add_accepted(scene, progress=None) -> tuple[int, int, "library_store.ImportReport | None"]:
+    """Add accepted, not yet added clips to the library. Returns (clips asked, rows new to
+    the CSV, E's import report or None when nothing was asked). On failure the CSV is put
+    back as it was and the scene is unchanged (``import_sources`` rolls its part back)."""
+    props = settings_of(scene)
+    todo = [item for item in props.proposals if item.state == 'ACCEPTED' and not item.added_clip]
+    if not todo:
+        return 0, 0, None
+    if not props.take_file or not Path(bpy.path.abspath(props.take_file)).is_file():
+        raise LibraryError("the source take of these clips is gone", where=props.take_file,
+                           hint="run Discover clips again on the BVH file")
+    take = _absolute(props.take_file)
+    csv_path = discovered_csv_path(scene)
+    before = csv_path.read_bytes() if csv_path.is_file() else None
+    rows = _read_rows(csv_path)
+    known = {(os.path.normpath(r[0]), r[1], r[2], r[3]) for r in rows}
+    wanted = [(take, item.start, item.end, item.terminal, -1) for item in todo]
+    new_rows = [r for r in wanted if (r[0], r[1], r[2], r[3]) not in known]
+    csv_path.parent.mkdir(parents=True, exist_ok=True)
+    if new_rows:
+        with csv_path.open("w", newline="", encoding="utf-8") as handle:
+            writer = csv.writer(handle)
+            writer.writerow(CSV_HEADER)
+            writer.writerows(rows + new_rows)
+    lib_props = library_store.props(scene)
+    try:
+        report = library_store.import_sources(scene, [('CSV', str(csv_path), "")],
+                                              units=lib_props.units or "auto",
+                                              progress=progress)
+    except BaseException:
+        if before is None:
+            csv_path.unlink(missing_ok=True)
+        else:
+            csv_path.write_bytes(before)
+        raise
+    in_library = {c.name for c in lib_props.clips}
+    for item, row in zip(todo, wanted):
+        cid = clip_id(row[0], row[1], row[2], row[3])
+        item.added_clip = cid if cid in in_library else cid + " (?)"
+    return len(todo), len(new_rows), report
+
+
+def training_sources(scene, folder: str = "") -> list[Path]:
+    """Folders to train on: ``folder``, else the folders of the library's sources (SNU roots
+    for files inside ``motion/``), without duplicates."""
+    if folder:
+        path = Path(bpy.path.abspath(folder))
+        if not path.is_dir():
+            raise LibraryError("not a folder", where=str(path),
+                               hint="choose a folder of BVH files (SNU layout or plain)")
+        return [path]
+    from ..motion_grammar_addon.library.labels import read_labels_csv
+
+    def root_of(bvh: Path) -> Path:
+        parent = bvh.parent
+        if parent.name == "motion" and (parent.parent / "annotation").is_dir():
+            return parent.parent
+        return parent
+
+    found: list[Path] = []
+    for src in library_store.props(scene).sources:
+        path = Path(_absolute(src.path))
+        if src.kind == 'FOLDER':
+            candidates = [path]
+        elif src.kind == 'FILE':
+            candidates = [root_of(path)]
+        else:
+            try:
+                candidates = [root_of(Path(s.file)) for s in read_labels_csv(path)]
+            except MotionGrammarError:
+                log.warning("labels CSV %s unreadable; not used for training", path)
+                candidates = []
+        for c in candidates:
+            if c.is_dir() and c not in found:
+                found.append(c)
+    if not found:
+        raise LibraryError("the library has no source takes to train on",
+                           where=f"scene {scene.name!r}",
+                           hint="import a folder in the Library panel, or choose a folder to "
+                                "train on in the Embedding panel")
+    return found
+
+
+# ====================================================================== operators
+def _report_error(op, exc: BaseException) -> None:
+    op.report({'ERROR'}, str(exc))
+
+
+def _redraw(context) -> None:
+    for area in (context.screen.areas if context.screen else []):
+        area.tag_redraw()
+
+
+class MOTIONGRAMMAR_OT_train_embedding(bpy.types.Operator):
+    """Train the motion embedding on the library's source takes (or a folder), in the background"""
+
+    bl_idname = "motion_grammar.train_embedding"
+    bl_label = "Train Embedding"
+    bl_options = {'REGISTER'}
+
+    @classmethod
+    def poll(cls, context):
+        return context.scene is not None and not settings(context).running
+
+    def _status(self, context, text: str | None) -> None:
+        if context.workspace is not None:
+            context.workspace.status_text_set(text)
+        _redraw(context)
+
+    def _start(self, context) -> TrainingJob | None:
+        from ..motion_grammar_addon.embedding.torch_support import import_torch
+        props = settings(context)
+        try:
+            import_torch(threads=1)          # main thread: a missing torch is reported now
+            sources = training_sources(context.scene, props.train_folder)
+        except MotionGrammarError as exc:
+            _report_error(self, exc)
+            props.status = f"Failed: {exc}"
+            return None
+        out = Path(bpy.path.abspath(props.train_out)) if props.train_out \
+            else default_model_file(context.scene)
+        if out.suffix != MODEL_SUFFIX:
+            out = out.with_suffix(MODEL_SUFFIX)
+        try:
+            out.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            self.report({'ERROR'}, f"{out.parent}: cannot create the folder ({exc.strerror})")
+            return None
+        props.cancel_requested = False
+        props.running = True
+        props.stage, props.epoch, props.epochs_of_stage = "starting", 0, props.epochs
+        props.loss, props.fraction, props.elapsed = 0.0, 0.0, 0.0
+        props.status = f"Training on {len(sources)} folder(s)"
+        log.info("training embedding on %s -> %s", [str(s) for s in sources], out)
+        return TrainingJob(TrainInputs(sources, out, props.epochs, props.seed,
+                                       props.code_size)).start()
+
+    def _show(self, context, job: TrainingJob) -> str:
+        props, p = settings(context), job.progress
+        props.stage, props.epoch, props.epochs_of_stage = p.stage, p.epoch, p.epochs
+        props.loss = p.loss if p.loss is not None else 0.0
+        props.fraction, props.elapsed = p.fraction, p.elapsed
+        text = f"Embedding: {p.stage or 'starting'}"
+        if p.epochs:
+            text += f", epoch {p.epoch}/{p.epochs}"
+        if p.loss is not None:
+            text += f", loss {p.loss:.4f}"
+        return text + f", {p.elapsed:.0f} s"
+
+    def _finish(self, context, job: TrainingJob) -> set[str]:
+        props = settings(context)
+        props.running = False
+        self._show(context, job)
+        self._status(context, None)
+        if job.state != "done":
+            job.discard()
+            if job.state == "cancelled":
+                props.status = "Cancelled: no model was saved"
+                self.report({'WARNING'}, props.status)
+            else:
+                props.status = f"Failed: {job.error}"
+                _report_error(self, job.error)
+                if not isinstance(job.error, MotionGrammarError):
+                    log.error("embedding training failed", exc_info=job.error)
+            return {'CANCELLED'}
+        path = job.commit()
+        props.model_file = str(path)
+        info = job.info
+        props.status = (f"Trained on {info.get('frames', 0)} frames "
+                        f"({', '.join(info.get('terminals', []))}) in "
+                        f"{info.get('seconds', 0)} s -> {path.name}")
+        self.report({'INFO'}, props.status)
+        return {'FINISHED'}
+
+    def execute(self, context):          # background mode, scripts: run and wait
+        job = self._start(context)
+        if job is None:
+            return {'CANCELLED'}
+        job.wait()
+        return self._finish(context, job)
+
+    def invoke(self, context, event):
+        if bpy.app.background or context.window is None:
+            return self.execute(context)
+        job = self._start(context)
+        if job is None:
+            return {'CANCELLED'}
+        self._job = job
+        wm = context.window_manager
+        wm.progress_begin(0.0, 1.0)
+        self._timer = wm.event_timer_add(0.25, window=context.window)
+        wm.modal_handler_add(self)
+        self._status(context, "Embedding: starting (Esc to cancel)")
+        return {'RUNNING_MODAL'}
+
+    def modal(self, context, event):
+        job: TrainingJob = self._job
+        if event.type == 'ESC' or settings(context).cancel_requested:
+            job.cancel()
+        if event.type != 'TIMER':
+            return {'PASS_THROUGH'}
+        state = job.poll()
+        text = self._show(context, job)
+        wm = context.window_manager
+        wm.progress_update(job.progress.fraction)
+        if state == "running":
+            self._status(context, text + (" (cancelling...)" if job.cancel_requested
+                                          else " (Esc to cancel)"))
+            return {'RUNNING_MODAL'}
+        wm.event_timer_remove(self._timer)
+        wm.progress_end()
+        return self._finish(context, job)
+
+    def cancel(self, context):          # Blender ends the modal (file load, quit)
+        job = getattr(self, "_job", None)
+        if job is not None:
+            job.cancel()
+            job.wait()
+            job.discard()
+        settings(context).running = False
+
+
+class MOTIONGRAMMAR_OT_cancel_embedding(bpy.types.Operator):
+    """Stop the running embedding training; no model is saved"""
+
+    bl_idname = "motion_grammar.cancel_embedding"
+    bl_label = "Cancel Training"
+
+    @classmethod
+    def poll(cls, context):
+        return context.scene is not None and settings(context).running
+
+    def execute(self, context):
+        settings(context).cancel_requested = True
+        return {'FINISHED'}
+
+
+class MOTIONGRAMMAR_OT_discover_clips(bpy.types.Operator, ImportHelper):
+    """Propose labelled clips in a long take (the active take armature or a BVH file) with the embedding"""
+
+    bl_idname = "motion_grammar.discover_clips"
+    bl_label = "Discover Clips"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    filename_ext = ".bvh"
+    filter_glob: StringProperty(default="*.bvh", options={'HIDDEN'})
+    use_active: BoolProperty(name="Active take", default=True,
+                             description="Use the active armature's take when it has one")
+
+    def invoke(self, context, event):
+        if self.use_active and not self.filepath and take_source(context.active_object):
+            return self.execute(context)
+        return ImportHelper.invoke(self, context, event)
+
+    def _take_path(self, context) -> Path | None:
+        if self.filepath:
+            return Path(_absolute(self.filepath))
+        source = take_source(context.active_object) if self.use_active else ""
+        return Path(source) if source else None
+
+    def execute(self, context):
+        path = self._take_path(context)
+        if path is None:
+            self.report({'ERROR'}, "no take: make an imported take armature active or choose "
+                                   "a BVH file")
+            return {'CANCELLED'}
+        if not path.is_file():
+            self.report({'ERROR'}, f"{path}: not found (check the path)")
+            return {'CANCELLED'}
+        props = settings(context)
+        model = bpy.path.abspath(props.model_file) if props.model_file else None
+        try:
+            proposals = propose_clips(path, model, props.min_length)
+        except MotionGrammarError as exc:
+            _report_error(self, exc)
+            return {'CANCELLED'}
+        scene = context.scene
+        obj = find_take(scene, path)
+        try:
+            if obj is None:
+                obj = import_take(context, path, library_store.props(scene).units or "auto")
+            frame_start = int(obj.get(TAKE_FRAME_START_PROP, TAKE_FRAME_START))
+            show_proposals(scene, obj, proposals, frame_start)
+        except MotionGrammarError as exc:
+            _report_error(self, exc)
+            return {'CANCELLED'}
+        if context.view_layer.objects.get(obj.name) is not None:
+            context.view_layer.objects.active = obj
+        self.report({'INFO'}, f"{len(proposals.clips)} clip(s) proposed in {path.name}")
+        return {'FINISHED'}
+
+
+class MOTIONGRAMMAR_OT_review_clips(bpy.types.Operator):
+    """Review many proposed clips at once"""
+
+    bl_idname = "motion_grammar.review_clips"
+    bl_label = "Review Clips"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    action: EnumProperty(items=[
+        ('ACCEPT_CONFIDENT', "Accept Confident", "Accept pending clips at least the threshold sure"),
+        ('REJECT_PENDING', "Reject Pending", "Reject every clip not reviewed yet"),
+        ('RESET', "Reset", "Back to pending (except clips already added)")])
+
+    @classmethod
+    def poll(cls, context):
+        return context.scene is not None and len(settings(context).proposals) > 0
+
+    def execute(self, context):
+        props = settings(context)
+        changed = review_many(context.scene, self.action, props.confidence_threshold)
+        self.report({'INFO'}, f"{changed} clip(s) changed")
+        return {'FINISHED'}
+
+
+class MOTIONGRAMMAR_OT_add_discovered(bpy.types.Operator):
+    """Add the accepted clips to the scene's action library (labels CSV beside the .blend)"""
+
+    bl_idname = "motion_grammar.add_discovered_clips"
+    bl_label = "Add Accepted to Library"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    @classmethod
+    def poll(cls, context):
+        return context.scene is not None and any(
+            item.state == 'ACCEPTED' for item in settings(context).proposals)
+
+    def execute(self, context):
+        wm = context.window_manager
+        wm.progress_begin(0.0, 1.0)
+        try:
+            asked, _new_rows, report = add_accepted(
+                context.scene, progress=lambda f, what: wm.progress_update(max(0.0, min(1.0, f))))
+        except MotionGrammarError as exc:
+            _report_error(self, exc)
+            return {'CANCELLED'}
+        finally:
+            wm.progress_end()
+        if report is None:
+            self.report({'INFO'}, "no new accepted clips: the accepted ones are already in "
+                                  "the library")
+            return {'CANCELLED'}
+        self.report({'INFO'}, f"{asked} accepted clip(s): {report.message()}")
+        return {'FINISHED'}
+
+
+classes = (
+    MG_ProposedClip,
+    MG_EmbeddingProps,
+    MOTIONGRAMMAR_OT_train_embedding,
+    MOTIONGRAMMAR_OT_cancel_embedding,
+    MOTIONGRAMMAR_OT_discover_clips,
+    MOTIONGRAMMAR_OT_review_clips,
+    MOTIONGRAMMAR_OT_add_discovered,
+)
+
+
+def register() -> None:
+    bpy.types.Scene.mg_embedding = PointerProperty(type=MG_EmbeddingProps)
+
+
+def unregister() -> None:
+    if hasattr(bpy.types.Scene, "mg_embedding"):
+        del bpy.types.Scene.mg_embedding

@@ -1,0 +1,166 @@
+"""Sidebar tab "Motion Grammar" > Embedding: train a model (progress, cancel) and review the
+clips Discover proposes (accept, relabel, reject, add to the library). Drawing only; the
+operators in ``operators.embedding_ops`` do the work."""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+
+import bpy
+
+from ..operators import embedding_ops
+from .library_panel import CATEGORY
+
+
+def torch_available() -> bool:
+    """Without importing it (a redraw must stay cheap)."""
+    return "torch" in sys.modules or importlib.util.find_spec("torch") is not None
+
+
+def training_lines(props) -> list[str]:
+    """What the panel shows about a running (or the last) training, one string per line."""
+    if not props.running:
+        return [props.status] if props.status else []
+    lines = [f"Stage: {props.stage or 'starting'}"]
+    if props.epochs_of_stage:
+        lines.append(f"Epoch {props.epoch}/{props.epochs_of_stage}, loss {props.loss:.4f}")
+    lines.append(f"{100 * props.fraction:.0f} %, {props.elapsed:.0f} s")
+    return lines
+
+
+def proposal_text(props, item) -> tuple[str, str]:
+    """(frame range on the timeline, confidence) of one proposed clip."""
+    first = props.take_frame_start + item.start
+    last = props.take_frame_start + item.end
+    return f"{first}-{last}", f"{item.confidence:.2f}"
+
+
+def _missing_torch(layout) -> None:
+    from ..motion_grammar_addon.embedding.torch_support import INSTALL_HINT
+    box = layout.box()
+    box.label(text="torch is not installed", icon='ERROR')
+    box.label(text=INSTALL_HINT)
+
+
+class MOTIONGRAMMAR_UL_proposals(bpy.types.UIList):
+    """Proposed clips: review state, terminal (relabel), frames, confidence."""
+
+    def draw_item(self, context, layout, data, item, icon, active_data, active_propname, index):
+        row = layout.row(align=True)
+        state = row.row(align=True)
+        state.enabled = not item.added_clip
+        state.prop(item, "state", text="", expand=True, icon_only=True)
+        label = row.row(align=True)
+        label.enabled = not item.added_clip and item.state != 'REJECTED'
+        label.prop(item, "terminal", text="")
+        frames, confidence = proposal_text(data, item)
+        row.label(text=frames)
+        row.label(text=confidence, icon='LINKED' if item.added_clip else 'NONE')
+
+    def filter_items(self, context, data, propname):
+        items = getattr(data, propname)
+        needle = self.filter_name.lower().strip("*")
+        flags = [self.bitflag_filter_item if not needle or needle in item.terminal else 0
+                 for item in items]
+        return flags, []
+
+
+class MOTIONGRAMMAR_PT_embedding(bpy.types.Panel):
+    bl_idname = "MOTIONGRAMMAR_PT_embedding"
+    bl_label = "Embedding"
+    bl_space_type = 'VIEW_3D'
+    bl_region_type = 'UI'
+    bl_category = CATEGORY
+    bl_options = {'DEFAULT_CLOSED'}
+
+    def draw(self, context):
+        layout = self.layout
+        props = embedding_ops.settings(context)
+        if not torch_available():
+            _missing_torch(layout)
+        row = layout.row()
+        row.prop(props, "model_file")
+        if not props.model_file:
+            layout.label(text="Using the shipped SNU model", icon='INFO')
+
+
+class MOTIONGRAMMAR_PT_embedding_train(bpy.types.Panel):
+    bl_idname = "MOTIONGRAMMAR_PT_embedding_train"
+    bl_label = "Train"
+    bl_space_type = 'VIEW_3D'
+    bl_region_type = 'UI'
+    bl_category = CATEGORY
+    bl_parent_id = "MOTIONGRAMMAR_PT_embedding"
+    bl_options = {'DEFAULT_CLOSED'}
+
+    def draw(self, context):
+        layout = self.layout
+        props = embedding_ops.settings(context)
+        col = layout.column()
+        col.use_property_split = True
+        col.enabled = not props.running
+        col.prop(props, "train_folder")
+        col.prop(props, "train_out")
+        col.prop(props, "epochs")
+        col.prop(props, "code_size")
+        col.prop(props, "seed")
+        if props.running:
+            progress = getattr(layout, "progress", None)
+            if progress is not None:
+                progress(factor=props.fraction, type='BAR',
+                         text=f"{props.stage or 'starting'} {100 * props.fraction:.0f} %")
+            for line in training_lines(props):
+                layout.label(text=line)
+            layout.operator("motion_grammar.cancel_embedding", icon='CANCEL')
+        else:
+            row = layout.row()
+            row.enabled = torch_available()
+            row.operator("motion_grammar.train_embedding", icon='PLAY')
+            for line in training_lines(props):
+                layout.label(text=line)
+
+
+class MOTIONGRAMMAR_PT_embedding_discover(bpy.types.Panel):
+    bl_idname = "MOTIONGRAMMAR_PT_embedding_discover"
+    bl_label = "Discover Clips"
+    bl_space_type = 'VIEW_3D'
+    bl_region_type = 'UI'
+    bl_category = CATEGORY
+    bl_parent_id = "MOTIONGRAMMAR_PT_embedding"
+
+    def draw(self, context):
+        layout = self.layout
+        props = embedding_ops.settings(context)
+        row = layout.row(align=True)
+        row.enabled = torch_available()
+        active = embedding_ops.take_source(context.active_object)
+        op = row.operator("motion_grammar.discover_clips",
+                          text="Discover in Active Take" if active else "Discover in BVH...",
+                          icon='VIEWZOOM')
+        op.use_active = True
+        op = row.operator("motion_grammar.discover_clips", text="", icon='FILEBROWSER')
+        op.use_active = False
+        layout.prop(props, "min_length")
+        if not len(props.proposals):
+            return
+        layout.label(text=bpy.path.basename(props.take_file), icon='ARMATURE_DATA')
+        layout.template_list("MOTIONGRAMMAR_UL_proposals", "", props, "proposals",
+                             props, "active_index", rows=6)
+        row = layout.row(align=True)
+        op = row.operator("motion_grammar.review_clips", text="Accept Confident",
+                          icon='CHECKMARK')
+        op.action = 'ACCEPT_CONFIDENT'
+        row.prop(props, "confidence_threshold", text="")
+        row = layout.row(align=True)
+        op = row.operator("motion_grammar.review_clips", text="Reject Pending", icon='X')
+        op.action = 'REJECT_PENDING'
+        op = row.operator("motion_grammar.review_clips", text="Reset", icon='LOOP_BACK')
+        op.action = 'RESET'
+        accepted = sum(1 for i in props.proposals if i.state == 'ACCEPTED' and not i.added_clip)
+        layout.operator("motion_grammar.add_discovered_clips",
+                        text=f"Add {accepted} Accepted to Library", icon='ADD')
+
+
+classes = (MOTIONGRAMMAR_UL_proposals, MOTIONGRAMMAR_PT_embedding,
+           MOTIONGRAMMAR_PT_embedding_train, MOTIONGRAMMAR_PT_embedding_discover)

@@ -1,0 +1,38 @@
+"""blender_io.compat gives working 4.5/5.0 answers (GP v3 collection, video output, EEVEE id)."""
+
+from __future__ import annotations
+
+import bpy
+
+
+def test_grease_pencil_collection_makes_v3_objects(mg):
+    compat = mg("blender_io.compat")
+    gp = compat.grease_pencils().new("Board")
+    obj = bpy.data.objects.new("Board", gp)
+    bpy.context.scene.collection.objects.link(obj)
+    assert obj.type == 'GREASEPENCIL'
+    drawing = gp.layers.new("Ink").frames.new(1).drawing
+    drawing.add_strokes([3])
+    assert len(drawing.strokes) == 1
+
+
+def test_output_switches(mg):
+    compat = mg("blender_io.compat")
+    settings = bpy.context.scene.render.image_settings
+    compat.set_video_output(settings)
+    assert settings.file_format == 'FFMPEG'
+    compat.set_image_output(settings)
+    assert settings.file_format == 'PNG'
+    engine = compat.eevee_engine_id()
+    bpy.context.scene.render.engine = engine
+    assert bpy.context.scene.render.engine == engine
+
+
+def test_action_fcurves_reads_layered_actions(mg):
+    compat = mg("blender_io.compat")
+    action = bpy.data.actions.new("A")
+    slot = action.slots.new(id_type='OBJECT', name="Rig")
+    bag = compat.action_channelbag(action, slot)
+    bag.fcurves.new('pose.bones["Hips"].location', index=2)
+    assert [fc.array_index for fc in compat.action_fcurves(action)] == [2]
+    assert compat.action_fcurves(bpy.data.actions.new("Empty")) == []

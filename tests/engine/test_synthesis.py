@@ -1,0 +1,295 @@
+"""Synthesis on the real shipped library: every shipped play reaches a scene without
+violations, and an independent checker written here (from the plan file alone, not the
+sampler's bookkeeping) agrees; incremental updates, seeds, refusal and cancel."""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from motion_grammar_addon.errors import DiagramError, MotionGrammarError
+from motion_grammar_addon.grammar import load_grammar
+from motion_grammar_addon.library import default_library_path, load_library
+from motion_grammar_addon.synthesis import CancelToken, read_plan, synthesize, write_plan
+
+REPO = Path(__file__).resolve().parents[2]
+PLAYS = REPO / "motion_grammar_addon" / "data" / "plays"
+PLAY_NAMES = sorted(p.stem for p in PLAYS.glob("*.json"))
+RIM = np.array([0.0, 0.0])
+
+# The checker's own tolerances (the documented ones of docs/synthesis.md, restated here).
+TOL = {"start": 0.05, "path_end": 0.9, "pass_facing": 60.0, "shot_facing": 50.0,
+       "speed_min": 4.0, "speed_max": 14.0, "synch": 5, "layup_max": 2.8, "shoot_min": 1.2,
+       "screen_gap": 5, "screen_contact": 1.6, "collision": 0.45, "contact_window": 30}
+
+
+@pytest.fixture(scope="module")
+def library():
+    return load_library(default_library_path())
+
+
+@pytest.fixture(scope="module")
+def grammar():
+    return load_grammar("basketball")
+
+
+def _angle(a: float, b: float) -> float:
+    return abs((a - b + 180.0) % 360.0 - 180.0)
+
+
+def check_plan(plan: dict) -> list[str]:
+    """Recompute the violations of a plan@1 file from its own data only."""
+    problems: list[str] = []
+    diagram = plan["diagram"]
+    n = plan["frame_count"]
+    players = {p["id"]: p for p in plan["players"]}
+    paths = {pid: np.asarray(p["root_path"], dtype=float) for pid, p in players.items()}
+    # completeness: a root pose per frame, a ball position per frame, contiguous clips
+    for pid, p in players.items():
+        if paths[pid].shape != (n, 3):
+            problems.append(f"{pid}: root_path has {len(paths[pid])} rows for {n} frames")
+        frame = 0
+        for c in p["clips"]:
+            if c["start_frame"] != frame:
+                problems.append(f"{pid}: clip {c['clip_id']} starts at {c['start_frame']}")
+            frame = c["end_frame"] + 1
+            if c["start_frame"] < n:
+                row = paths[pid][c["start_frame"]]
+                if math.hypot(row[0] - c["x"], row[1] - c["y"]) > 1e-3:
+                    problems.append(f"{pid}: root path disagrees with clip placement")
+        if [c["terminal"] for c in p["clips"]] != p["action_string"]:
+            problems.append(f"{pid}: clips do not follow the action string")
+    if np.asarray(plan["ball"]).shape != (n, 3):
+        problems.append("ball path is not one [x, y, z] per frame")
+    # start positions (f_pos)
+    for d in diagram["players"]:
+        pos = paths[d["id"]][0, :2]
+        if np.hypot(*(pos - d["at"])) > TOL["start"]:
+            problems.append(f"{d['id']}: starts {np.hypot(*(pos - d['at'])):.2f} m off its circle")
+    events = plan["events"]
+    by_element: dict[int, list[dict]] = {}
+    for e in events:
+        by_element.setdefault(e["element"], []).append(e)
+    elements = diagram["elements"]
+    for idx, el in enumerate(elements):
+        evs = {e["type"]: e for e in by_element.get(idx, [])}
+        if el["type"] == "pass":
+            rel, cat = evs.get("release"), evs.get("catch")
+            if rel is None or cat is None:
+                problems.append(f"element {idx}: pass without release and catch events")
+                continue
+            pr = paths[el["from"]][min(rel["frame"], n - 1)]
+            pc = paths[el["to"]][min(cat["frame"], n - 1)]
+            d = math.hypot(pc[0] - pr[0], pc[1] - pr[1])
+            dt = cat["frame"] - rel["frame"]
+            lo = d / TOL["speed_max"] * plan["fps"] - TOL["synch"]
+            hi = d / TOL["speed_min"] * plan["fps"] + TOL["synch"]
+            if not lo - 1 <= dt <= hi + 1:
+                problems.append(f"element {idx}: catch {dt} frames after release, not in "
+                                f"[{lo:.0f}, {hi:.0f}] for {d:.1f} m")
+            face = math.degrees(math.atan2(pc[1] - pr[1], pc[0] - pr[0]))
+            if _angle(face, pr[2]) > TOL["pass_facing"] + 1:
+                problems.append(f"element {idx}: passer faces {_angle(face, pr[2]):.0f} deg off")
+        elif el["type"] == "shoot":
+            shot = evs.get("shot")
+            if shot is None:
+                problems.append(f"element {idx}: no shot event")
+                continue
+            ps = paths[el["player"]][min(shot["frame"], n - 1)]
+            d = math.hypot(ps[0], ps[1])
+            if shot["terminal"] == "layup" and d > TOL["layup_max"] + 0.05:
+                problems.append(f"element {idx}: layup from {d:.2f} m")
+            if shot["terminal"] == "shoot" and d < TOL["shoot_min"] - 0.05:
+                problems.append(f"element {idx}: jump shot from {d:.2f} m")
+            face = math.degrees(math.atan2(-ps[1], -ps[0]))
+            if _angle(face, ps[2]) > TOL["shot_facing"] + 1:
+                problems.append(f"element {idx}: shooter faces {_angle(face, ps[2]):.0f} deg off")
+        elif el["type"] == "screen":
+            scr, push = evs.get("screen"), evs.get("push")
+            if scr is None or push is None:
+                problems.append(f"element {idx}: screen without screen and push events")
+                continue
+            if abs(scr["frame"] - push["frame"]) > TOL["screen_gap"]:
+                problems.append(f"element {idx}: push {push['frame'] - scr['frame']} frames off")
+            a = paths[el["player"]][min(scr["frame"], n - 1)]
+            b = paths[el["on"]][min(scr["frame"], n - 1)]
+            if math.hypot(a[0] - b[0], a[1] - b[1]) > TOL["screen_contact"] + 0.01:
+                problems.append(f"element {idx}: screen contact {math.hypot(a[0]-b[0], a[1]-b[1]):.2f} m")
+        if el["type"] in ("move", "screen", "feint"):
+            # the path's end must be reached by the player's next event (or its last frame)
+            pid = el["player"]
+            later = sorted(e["frame"] for e in events if e["player"] == pid
+                           and e["element"] > idx and e["type"] != "release")
+            mine = [e for e in events if e["player"] == pid and e["element"] == idx]
+            # the end of a drawn path is met at the first later event of this player
+            frames = ([mine[0]["frame"]] if mine else []) + later
+            end = np.asarray(el["path"][-1])
+            reach = np.hypot(*(paths[pid][:, :2] - end).T)
+            window = reach[: (min(frames) + 1 if frames else n)]
+            if window.min() > TOL["path_end"] + 0.01:
+                problems.append(f"element {idx}: {pid} never comes within "
+                                f"{TOL['path_end']} m of its path end ({window.min():.2f} m)")
+    # collisions between roots, except screener and screened defender around the screen
+    ids = sorted(players)
+    contact = []
+    for e in events:
+        if e["type"] == "screen":
+            contact.append(({e["player"], e["on"]}, e["frame"]))
+    frames = np.arange(0, n, 2)
+    for i, a in enumerate(ids):
+        for b in ids[i + 1:]:
+            d = np.hypot(*(paths[a][frames, :2] - paths[b][frames, :2]).T)
+            hit = d < TOL["collision"]
+            for pair, f in contact:
+                if pair == {a, b}:
+                    hit &= np.abs(frames - f) > TOL["contact_window"]
+            if hit.any():
+                problems.append(f"{a} and {b} collide at frame {frames[np.argmax(hit)]}")
+    return problems
+
+
+@pytest.mark.parametrize("name", PLAY_NAMES)
+def test_each_play_reaches_a_scene_without_violations(name, library, grammar, tmp_path):
+    res = synthesize(PLAYS / f"{name}.json", library, grammar, seed=1, time_limit=25.0,
+                     chains=2)
+    assert res.feasible, f"{name}: {res.violations}"
+    assert res.violations == []
+    out = write_plan(res.plan, tmp_path / "plan.json")
+    plan = read_plan(out)                           # what Blender would read
+    assert plan["format"] == "motion-grammar/plan@1"
+    assert check_plan(plan) == []
+    # the checker is not a rubber stamp: a shifted start or a late catch is caught
+    broken = copy.deepcopy(plan)
+    broken["players"][0]["root_path"][0][0] += 0.5
+    assert check_plan(broken)
+
+
+def test_checker_catches_bad_timing(library, grammar):
+    res = synthesize(PLAYS / "pass_and_shoot.json", library, grammar, seed=0, time_limit=20,
+                     chains=1)
+    plan = copy.deepcopy(res.plan)
+    catch = next(e for e in plan["events"] if e["type"] == "catch")
+    catch["frame"] += 60
+    assert any("after release" in p for p in check_plan(plan))
+
+
+def _edited(diagram: dict, dx: float) -> dict:
+    """Move the first offensive player's circle (and its first path point) a little."""
+    d = copy.deepcopy(diagram)
+    d["players"][0]["at"][0] += dx
+    for e in d["elements"]:
+        if e.get("player") == d["players"][0]["id"] and "path" in e:
+            e["path"][0][0] += dx
+            break
+    return d
+
+
+def test_incremental_update_is_faster_and_feasible(library, grammar):
+    base = json.loads((PLAYS / "pass_and_shoot.json").read_text())
+    first = synthesize(base, library, grammar, seed=3, time_limit=20, chains=2)
+    assert first.feasible
+    edited = _edited(base, 0.3)
+    scratch = synthesize(edited, library, grammar, seed=4, time_limit=20, chains=2)
+    inc = synthesize(edited, library, grammar, seed=4, time_limit=20, chains=2, init=first.plan)
+    assert inc.feasible, inc.violations
+    assert check_plan(inc.plan) == []
+    assert inc.stats["reused_players"] == len(base["players"])
+    assert inc.stats["sampling_seconds"] < scratch.stats["sampling_seconds"]
+    assert inc.plan["players"][0]["root_path"][0][0] == pytest.approx(
+        edited["players"][0]["at"][0], abs=1e-3)
+
+
+def test_seeded_runs_reproduce(library, grammar):
+    a = synthesize(PLAYS / "backdoor.json", library, grammar, seed=7, time_limit=20, chains=2)
+    b = synthesize(PLAYS / "backdoor.json", library, grammar, seed=7, time_limit=20, chains=2)
+    assert a.feasible and b.feasible
+    strip = lambda plan: [(p["action_string"], [c["clip_id"] for c in p["clips"]])
+                          for p in plan["players"]]
+    assert strip(a.plan) == strip(b.plan)
+    assert a.neg_log_p == pytest.approx(b.neg_log_p)
+    assert a.plan["root_path" if False else "players"][0]["root_path"] == \
+        b.plan["players"][0]["root_path"]
+
+
+def test_infeasible_diagram_is_refused_before_sampling(library, grammar, tmp_path):
+    two_holders = {
+        "format": "motion-grammar/diagram@1", "name": "two balls", "court": "fiba-half",
+        "players": [{"id": "A1", "team": "offense", "at": [-2.0, 6.0]},
+                    {"id": "A2", "team": "offense", "at": [2.0, 6.0]},
+                    {"id": "A3", "team": "offense", "at": [0.0, 8.0]}],
+        "elements": [{"type": "pass", "from": "A1", "to": "A3"},
+                     {"type": "shoot", "player": "A2"}]}
+    t = time.perf_counter()
+    with pytest.raises(DiagramError) as err:
+        synthesize(two_holders, library, grammar, time_limit=30)
+    assert time.perf_counter() - t < 5.0
+    assert "A2" in str(err.value) or any("A2" in p for p in err.value.problems)
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps(two_holders))
+    out = tmp_path / "plan.json"
+    proc = subprocess.run([sys.executable, "-m", "motion_grammar_addon", "synthesize", str(path),
+                           "--library", str(default_library_path()), "--out", str(out)],
+                          cwd=REPO, capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 1
+    assert "element" in proc.stderr
+    assert not out.exists()
+
+
+def test_cancel_stops_quickly_with_the_best_so_far(library, grammar):
+    token = CancelToken()
+    box = {}
+    worker = threading.Thread(target=lambda: box.update(res=synthesize(
+        PLAYS / "weave_pass.json", library, grammar, seed=0, time_limit=60, chains=2,
+        cancel=token)))
+    worker.start()
+    time.sleep(1.5)
+    token.cancel()
+    t = time.perf_counter()
+    worker.join(10)
+    assert not worker.is_alive()
+    res = box["res"]
+    assert res.stats["stop_latency"] < 0.2
+    assert time.perf_counter() - t < 2.0
+    assert res.stats["stopped_by"] in ("cancelled", "feasible")
+    assert len(res.plan["players"]) == 3 and res.plan["frame_count"] > 0
+    # a callback works too
+    calls = {"n": 0}
+
+    def stop_soon() -> bool:
+        calls["n"] += 1
+        return calls["n"] > 3
+    res2 = synthesize(PLAYS / "weave_pass.json", library, grammar, seed=0, time_limit=60,
+                      chains=1, cancel=CancelToken(stop_soon))
+    assert res2.stats["stopped_by"] == "cancelled" and res2.seconds < 10
+
+
+def test_cli_writes_plan_and_summary(tmp_path):
+    out = tmp_path / "plan.json"
+    proc = subprocess.run([sys.executable, "-m", "motion_grammar_addon", "synthesize",
+                           str(PLAYS / "pass_and_shoot.json"), "--library",
+                           str(default_library_path()), "--out", str(out), "--seed", "2",
+                           "--time-limit", "20", "--chains", "2", "--json"],
+                          cwd=REPO, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert set(summary) == {"feasible", "violations", "seconds", "neg_log_p"}
+    assert summary["feasible"] is True
+    assert "round" in proc.stderr and "accept" in proc.stderr
+    plan = json.loads(out.read_text())
+    assert check_plan(plan) == []
+    proc2 = subprocess.run([sys.executable, "-m", "motion_grammar_addon", "synthesize",
+                            str(PLAYS / "pass_and_shoot.json"), "--library",
+                            str(default_library_path()), "--out", str(tmp_path / "p2.json"),
+                            "--init", str(out), "--json"],
+                           cwd=REPO, capture_output=True, text=True, timeout=120)
+    assert proc2.returncode == 0, proc2.stderr
+    assert json.loads(proc2.stdout.strip().splitlines()[-1])["feasible"] is True

@@ -1,0 +1,128 @@
+"""Scripts become scene plans through the same synthesiser as the tactics board.
+
+Real library (the shipped SNU sample), real spaCy and GloVe; each animation runs a short,
+seeded synthesis.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from motion_grammar_addon.errors import TextError
+from motion_grammar_addon.library import default_library_path, load_library
+from motion_grammar_addon.text import VerbMapper, extract_script
+from motion_grammar_addon.text.animate import animate_script
+from motion_grammar_addon.text.staging import stage_script
+from motion_grammar_addon.tactics import analyse, load_diagram
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _vector_cache(tmp_path_factory):
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("MOTION_GRAMMAR_CACHE", str(tmp_path_factory.mktemp("cache")))
+        yield
+
+
+@pytest.fixture(scope="module")
+def library():
+    return load_library(default_library_path())
+
+
+@pytest.fixture(scope="module")
+def mapper(library):
+    return VerbMapper(sorted(library.terminals()))
+
+
+def _player(plan: dict, pid: str) -> dict:
+    return next(p for p in plan["players"] if p["id"] == pid)
+
+
+def test_basketball_script_stages_a_valid_diagram(mapper):
+    parsed = extract_script("A3 sets a screen on D2 and A2 cuts to the basket. "
+                            "A1 passes the ball to A2. A2 shoots.")
+    staging = stage_script(parsed, mapper)
+    diagram = load_diagram(staging.diagram)          # valid diagram@1
+    analysis = analyse(diagram, "basketball")        # and a feasible play
+    assert analysis.ball_holder == "A1"
+    kinds = [(e.type, e.player) for e in diagram.elements]
+    assert ("screen", "A3") in kinds and ("move", "A2") in kinds and ("shoot", "A2") in kinds
+    assert {p.id: p.team for p in diagram.players}["D2"] == "defense"
+    labels = {(c["character"], c["verb"]): c["label"] for c in staging.choices}
+    assert labels[("A2", "cut")] in {"run", "walk"} and labels[("A3", "screen")] == "screen"
+
+
+def test_script_to_plan_acts_out_the_pass_and_layup(library, mapper):
+    result = animate_script("A1 passes the ball to A2, who drives to the basket and lays it in.",
+                            library, mapper=mapper, seed=1, time_limit=8.0)
+    plan = result.plan
+    assert plan["format"] == "motion-grammar/plan@1" and result.feasible, plan["violations"]
+    a1, a2 = _player(plan, "A1"), _player(plan, "A2")
+    assert "pass" in a1["action_string"]
+    assert a2["action_string"].index("catch") < a2["action_string"].index("layup")
+    events = {(e["type"], e["player"]) for e in plan["events"]}
+    assert {("release", "A1"), ("catch", "A2"), ("shot", "A2")} <= events
+    shot = next(e for e in plan["events"] if e["type"] == "shot")
+    assert np.hypot(*shot["at"]) <= 2.5 + 0.3            # a layup is near the rim
+    assert plan["text"]["f_word"] > 0 and len(plan["text"]["choices"]) == 3
+
+
+def test_everyday_script_walks_to_the_named_place(library, mapper):
+    door = (3.0, 8.5)
+    result = animate_script("Alice walks to the door.", library, mapper=mapper,
+                            scene={"door": door}, seed=0, time_limit=6.0)
+    path = np.asarray(_player(result.plan, "Alice")["root_path"])
+    assert np.hypot(*(path[-1, :2] - door)) < 1.0
+    assert np.hypot(*(path[0, :2] - door)) > 1.5
+    assert result.plan["text"]["places"]["door"] == list(door)
+
+
+def test_unknown_place_is_reported_and_placed(mapper):
+    parsed = extract_script("Bob runs to the fountain.")
+    staging = stage_script(parsed, mapper)
+    assert any(p.word == "fountain" and "not in the scene" in p.message
+               for p in staging.problems)
+    assert "fountain" in staging.places
+
+
+def test_script_without_actions_is_refused(library, mapper):
+    with pytest.raises(TextError, match="no action"):
+        animate_script("The sky is blue.", library, mapper=mapper)
+
+
+def test_cli_text_animate_writes_a_plan(tmp_path):
+    script = tmp_path / "play.txt"
+    script.write_text("A1 passes to A2. A2 shoots.")
+    out = tmp_path / "play.plan.json"
+    res = subprocess.run([sys.executable, "-m", "motion_grammar_addon", "text", "animate",
+                          "--file", str(script), "--out", str(out), "--time-limit", "6"],
+                         capture_output=True, text=True, timeout=300, cwd=REPO,
+                         env={**__import__("os").environ,
+                              "MOTION_GRAMMAR_CACHE": str(tmp_path / "cache")})
+    assert res.returncode == 0, res.stderr
+    summary = json.loads(res.stdout.strip().splitlines()[-1])
+    plan = json.loads(out.read_text())
+    assert summary["feasible"] == plan["feasible"]
+    assert {p["id"] for p in plan["players"]} == {"A1", "A2"}
+    assert "'shoots'" in res.stderr                       # the parser mistake is reported
+
+
+def test_cli_text_map_lists_labels_top_first(tmp_path):
+    res = subprocess.run([sys.executable, "-m", "motion_grammar_addon", "text", "map",
+                          "jog", "dunk", "--json"], capture_output=True, text=True,
+                         timeout=300, cwd=REPO,
+                         env={**__import__("os").environ,
+                              "MOTION_GRAMMAR_CACHE": str(tmp_path / "cache")})
+    assert res.returncode == 0, res.stderr
+    verbs = json.loads(res.stdout)["verbs"]
+    jog = verbs[0]["posterior"]
+    assert jog[0]["label"] == "walk"
+    assert all(a["p"] >= b["p"] for a, b in zip(jog, jog[1:]))
+    assert verbs[1]["posterior"][0]["label"] == "layup"
