@@ -1,7 +1,7 @@
 # Motion Grammar: set-up, tests, demo and packaging.
 #
 #   make test    engine suite + Blender suite on bpy 4.5 and bpy 5.0 (each under `timeout`)
-#   make demo    sample library -> .blend -> preview PNG (then the play video, see demo-play)
+#   make demo    sample library -> .blend -> preview PNG, then a thesis play rendered to MP4
 #   make build   extension zip with Blender's own builder (dist/)
 #
 # Set-up is implicit and idempotent: the venvs are created from requirements/ when missing
@@ -107,8 +107,11 @@ test-blender50: $(STAMP50) $(SCRATCH)/b50/.dirs
 	  $(PY50) -m pytest $(PYTEST_ARGS) -p no:cacheprovider tests/blender
 
 # ---------------------------------------------------------------- demo
-# demo = the library preview now; demo-play is the hook for the play video (helper H:
-# batch_render.py renders a synthesised play to out/demo/play.mp4). Add its recipe there.
+# demo = the library preview (sample_blends/demo_library.py) + one thesis play synthesised and
+# rendered to video by batch_render.py (helper H). DEMO_PLAY_ARGS overrides the play step.
+SHIPPED_LIBRARY := $(REPO)/motion_grammar_addon/data/library/snu_basketball.mglib
+DEMO_PLAY       ?= $(REPO)/motion_grammar_addon/data/plays/pass_and_shoot.json
+
 demo: setup demo-library demo-play
 
 demo-library: $(STAMP45) $(SCRATCH)/demo/.dirs
@@ -118,10 +121,11 @@ demo-library: $(STAMP45) $(SCRATCH)/demo/.dirs
 	@echo "demo: $(OUT)/demo/library.blend and $(OUT)/demo/library_preview.png"
 
 demo-play: demo-library
-	@if [ -f $(REPO)/batch_render.py ] && [ -n "$(DEMO_PLAY_ARGS)" ]; then \
-	  cd $(REPO) && $(call isolated,demo) timeout -k 30 $(TIMEOUT_DEMO) \
-	    $(PY45) batch_render.py $(DEMO_PLAY_ARGS); \
-	else echo "demo-play: not wired yet (set DEMO_PLAY_ARGS for batch_render.py)"; fi
+	@lib=$(SHIPPED_LIBRARY); [ -f "$$lib" ] || lib=$(OUT)/demo/sample_library.mglib; \
+	args='$(DEMO_PLAY_ARGS)'; \
+	[ -n "$$args" ] || args="--diagram $(DEMO_PLAY) --library $$lib --out $(OUT)/demo"; \
+	cd $(REPO) && $(call isolated,demo) timeout -k 30 $(TIMEOUT_DEMO) $(PY45) batch_render.py $$args
+	@echo "demo: play video in $(OUT)/demo/"
 
 # ---------------------------------------------------------------- packaging
 validate: $(STAMP45)

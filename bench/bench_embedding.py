@@ -46,8 +46,11 @@ def figure_4_5(model, train, held, path: Path) -> None:
         for name, (colour, marker) in style.items():
             if name in model.terminals:
                 sel = labels == model.terminals.index(name)
-                ax.scatter(z[sel, 0], z[sel, 1], s=8, c=colour, marker=marker, label=name,
-                           facecolors="none" if marker == "o" else None)
+                if marker == "o":
+                    ax.scatter(z[sel, 0], z[sel, 1], s=10, marker=marker, label=name,
+                               facecolors="none", edgecolors=colour)
+                else:
+                    ax.scatter(z[sel, 0], z[sel, 1], s=10, c=colour, marker=marker, label=name)
         ax.set_title(title)
         ax.legend()
     fig.tight_layout()

@@ -306,7 +306,7 @@ def _number_objects(rig, skeleton, coll, play: str, player: str, number: str, re
     for label, direction in (("front", forward), ("back", -forward)):
         curve = bpy.data.curves.new(f"{player} number {label}", type='FONT')
         curve.body = number
-        curve.size = 0.2
+        curve.size = 0.22
         curve.extrude = 0.004
         curve.align_x = 'CENTER'
         curve.align_y = 'CENTER'
@@ -319,7 +319,7 @@ def _number_objects(rig, skeleton, coll, play: str, player: str, number: str, re
         world[:3, 0] = np.cross(up, direction)
         world[:3, 1] = up
         world[:3, 2] = direction
-        world[:3, 3] = chest + direction * 0.115
+        world[:3, 3] = chest + direction * 0.14
         obj.parent = rig
         obj.parent_type = 'BONE'
         obj.parent_bone = bone

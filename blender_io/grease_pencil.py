@@ -127,6 +127,7 @@ class ReadResult:
     problems: list[Problem] = field(default_factory=list)
     element_strokes: dict[int, StrokeRef] = field(default_factory=dict)
     player_strokes: dict[str, StrokeRef] = field(default_factory=dict)
+    analysis: Any = None     # the engine's DiagramAnalysis when the play was checked
 
     @property
     def ok(self) -> bool:
@@ -701,22 +702,22 @@ def _stroke_for_message(message: str, element_strokes, player_strokes) -> Stroke
     return None
 
 
-def _analyse(diagram: Diagram, grammar: Any) -> list[str]:
-    """Feasibility problems from the engine (ball holder, time order, role patterns)."""
+def check_play(diagram: Diagram, grammar: Any) -> tuple[Any, list[str]]:
+    """(DiagramAnalysis or None, feasibility problems) from the engine: ball holder, time
+    order, role patterns against the grammar."""
     from ..motion_grammar_addon.errors import MotionGrammarError
     from ..motion_grammar_addon.tactics import analyse
 
     try:
-        analyse(diagram, grammar)
+        return analyse(diagram, grammar), []
     except DiagramError as exc:
-        return exc.problems or [str(exc)]
+        return None, exc.problems or [str(exc)]
     except (MotionGrammarError, ImportError) as exc:   # grammar not loadable: check the rest
         log.warning("grammar %r unavailable (%s); checked without it", grammar, exc)
         try:
-            analyse(diagram, None)
+            return analyse(diagram, None), []
         except DiagramError as exc2:
-            return exc2.problems or [str(exc2)]
-    return []
+            return None, exc2.problems or [str(exc2)]
 
 
 def read_diagram(obj=None, *, grammar: Any = "basketball", check: bool = True,
@@ -741,7 +742,8 @@ def read_diagram(obj=None, *, grammar: Any = "basketball", check: bool = True,
             result.problems.append(Problem(msg, _stroke_for_message(msg, element_strokes, player_strokes)))
         return result
     if check:
-        for msg in _analyse(diagram, grammar):
+        result.analysis, messages = check_play(diagram, grammar)
+        for msg in messages:
             result.problems.append(Problem(msg, _stroke_for_message(msg, element_strokes, player_strokes)))
         if result.problems:
             return result

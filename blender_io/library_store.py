@@ -135,6 +135,17 @@ class ImportReport:
         return text
 
 
+def _frame_count(path: Path, bvh) -> int:
+    """``Frames:`` of a BVH header read from its first 256 KiB (the engine parses it fully
+    later); a file without one goes through the engine's reader for a proper BVHError."""
+    try:
+        with open(path, "rb") as handle:
+            head = handle.read(1 << 18)
+        return int(head.split(b"Frames:", 1)[1].split(None, 1)[0])
+    except (OSError, IndexError, ValueError):
+        return bvh.read_bvh_skeleton(path)[1]
+
+
 def _combined_csv(sources, folder: Path) -> tuple[list[Path], Path | None]:
     """SNU folders stay sources; CSVs, prefix folders and single files become one CSV.
 
@@ -146,7 +157,7 @@ def _combined_csv(sources, folder: Path) -> tuple[list[Path], Path | None]:
     rows: list[tuple[str, int, int, str, int]] = []
 
     def add_whole_file(path: Path, label: str, where: str) -> None:
-        _sk, frames, _ft = bvh.read_bvh_skeleton(path)
+        frames = _frame_count(path, bvh)
         rows.append((_absolute(str(path)), 0, frames - 1, label, -1))
 
     for src in sources:

@@ -31,6 +31,7 @@ import queue
 import re
 import threading
 import time
+import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -227,10 +228,17 @@ def propose_clips(path: Path, model_path: str | None = None, min_length: int = 6
     from ..motion_grammar_addon.embedding.bundle import load_model
     from ..motion_grammar_addon.embedding.corpus import FPS, prepare_motion
     from ..motion_grammar_addon.embedding.discover import ProposedClip, discover
+    from ..motion_grammar_addon.embedding.torch_support import import_torch
     from ..motion_grammar_addon.motion import read_bvh
     from ..motion_grammar_addon.motion.bvh import has_converter_tpose
 
+    import_torch(threads=1)                   # inside Blender: one torch thread
     model = load_model(model_path or None)
+    unknown = sorted(set(model.terminals) - set(BASKETBALL_TERMINALS))
+    if unknown:
+        raise LibraryError(f"the model's terminals {unknown} are not terminals of the "
+                           f"basketball grammar", where=str(model_path or "shipped model"),
+                           hint="train the model on basketball-labelled takes")
     raw = read_bvh(path)
     model.check_skeleton(raw.skeleton, where=str(path))
     prepared = prepare_motion(raw)
@@ -322,6 +330,8 @@ class MG_EmbeddingProps(bpy.types.PropertyGroup):
     take_file: StringProperty(name="Take", subtype='FILE_PATH')
     take_object: PointerProperty(name="Take armature", type=bpy.types.Object)
     take_frame_start: IntProperty(default=TAKE_FRAME_START)
+    discovered_csv: StringProperty(name="Added clips", subtype='FILE_PATH',
+                                   description="Labels CSV of the clips added from discovery")
     discovered_with: StringProperty(name="Discovered with", description="Model used")
     proposals: CollectionProperty(type=MG_ProposedClip)
     active_index: IntProperty(name="Clip", default=0, update=_on_active_change)
@@ -380,6 +390,11 @@ def clear_proposals(scene) -> None:
 def show_proposals(scene, take_object, proposals: TakeProposals,
                    frame_start: int = TAKE_FRAME_START) -> None:
     """Replace the clips under review with ``proposals`` (markers + list), main thread."""
+    unknown = sorted({c.terminal for c in proposals.clips} - set(BASKETBALL_TERMINALS))
+    if unknown:
+        raise LibraryError(f"proposed terminals {unknown} are not in the basketball grammar",
+                           where=proposals.model_path or str(proposals.path),
+                           hint="train the model on basketball-labelled takes")
     props = settings_of(scene)
     clear_proposals(scene)
     props.bulk_update = True
@@ -388,12 +403,7 @@ def show_proposals(scene, take_object, proposals: TakeProposals,
         props.take_object = take_object
         props.take_frame_start = frame_start
         props.discovered_with = proposals.model_path or "shipped model"
-        known = set(BASKETBALL_TERMINALS)
         for clip in proposals.clips:
-            if clip.terminal not in known:
-                raise LibraryError(f"the model proposes {clip.terminal!r}, which is no terminal "
-                                   f"of the basketball grammar", where=proposals.model_path,
-                                   hint="train the model on basketball-labelled takes")
             item = props.proposals.add()
             item.start, item.end = int(clip.start), int(clip.end)
             item.proposed = clip.terminal
@@ -502,8 +512,15 @@ def scratch_folder(scene) -> Path:
 
 
 def discovered_csv_path(scene) -> Path:
-    stem = Path(bpy.data.filepath).stem if bpy.data.filepath else scene.name
-    return scratch_folder(scene) / f"{stem}{DISCOVERED_CSV_SUFFIX}"
+    """The scene's labels CSV of added clips: the one it recorded, else a new one beside the
+    .blend (``<blend>_discovered_clips.csv``) or, unsaved, a fresh name in the user folder (so
+    two unsaved files never share rows)."""
+    props = settings_of(scene)
+    if props.discovered_csv:
+        return Path(bpy.path.abspath(props.discovered_csv))
+    if bpy.data.filepath:
+        return scratch_folder(scene) / f"{Path(bpy.data.filepath).stem}{DISCOVERED_CSV_SUFFIX}"
+    return scratch_folder(scene) / f"{scene.name}_{uuid.uuid4().hex[:8]}{DISCOVERED_CSV_SUFFIX}"
 
 
 def default_model_file(scene) -> Path:
@@ -542,6 +559,13 @@ def add_accepted(scene, progress=None) -> tuple[int, int, "library_store.ImportR
     if not props.take_file or not Path(bpy.path.abspath(props.take_file)).is_file():
         raise LibraryError("the source take of these clips is gone", where=props.take_file,
                            hint="run Discover clips again on the BVH file")
+    lib_props = library_store.props(scene)
+    if len(lib_props.clips) and not len(lib_props.sources):
+        raise LibraryError("the scene's library was loaded from a library file and has no "
+                           "sources, so it cannot be rebuilt with the new clips",
+                           where=lib_props.library_file or f"scene {scene.name!r}",
+                           hint="import the library's source folder (Library > Folder) or "
+                                "clear the library, then add the clips again")
     take = _absolute(props.take_file)
     csv_path = discovered_csv_path(scene)
     before = csv_path.read_bytes() if csv_path.is_file() else None
@@ -555,7 +579,6 @@ def add_accepted(scene, progress=None) -> tuple[int, int, "library_store.ImportR
             writer = csv.writer(handle)
             writer.writerow(CSV_HEADER)
             writer.writerows(rows + new_rows)
-    lib_props = library_store.props(scene)
     try:
         report = library_store.import_sources(scene, [('CSV', str(csv_path), "")],
                                               units=lib_props.units or "auto",
@@ -566,6 +589,7 @@ def add_accepted(scene, progress=None) -> tuple[int, int, "library_store.ImportR
         else:
             csv_path.write_bytes(before)
         raise
+    props.discovered_csv = str(csv_path)
     in_library = {c.name for c in lib_props.clips}
     for item, row in zip(todo, wanted):
         cid = clip_id(row[0], row[1], row[2], row[3])
@@ -730,6 +754,8 @@ class MOTIONGRAMMAR_OT_train_embedding(bpy.types.Operator):
         job: TrainingJob = self._job
         if event.type == 'ESC' or settings(context).cancel_requested:
             job.cancel()
+            if event.type == 'ESC':
+                return {'RUNNING_MODAL'}          # Esc is ours while training
         if event.type != 'TIMER':
             return {'PASS_THROUGH'}
         state = job.poll()
@@ -750,6 +776,10 @@ class MOTIONGRAMMAR_OT_train_embedding(bpy.types.Operator):
             job.cancel()
             job.wait()
             job.discard()
+        wm = context.window_manager
+        if getattr(self, "_timer", None) is not None:
+            wm.event_timer_remove(self._timer)
+        wm.progress_end()
         settings(context).running = False
 
 
@@ -888,10 +918,24 @@ classes = (
 )
 
 
+@bpy.app.handlers.persistent
+def reset_training_status(_dummy=None) -> None:
+    """A file saved during a training run must not open with a run that no longer exists."""
+    for scene in bpy.data.scenes:
+        props = getattr(scene, "mg_embedding", None)
+        if props is not None and props.running:
+            props.running = False
+            props.cancel_requested = False
+            props.status = "The training run ended when the file was closed"
+
+
 def register() -> None:
     bpy.types.Scene.mg_embedding = PointerProperty(type=MG_EmbeddingProps)
+    bpy.app.handlers.load_post.append(reset_training_status)
 
 
 def unregister() -> None:
+    if reset_training_status in bpy.app.handlers.load_post:
+        bpy.app.handlers.load_post.remove(reset_training_status)
     if hasattr(bpy.types.Scene, "mg_embedding"):
         del bpy.types.Scene.mg_embedding

@@ -218,7 +218,7 @@ class _SynthesisBase:
             best = "-" if p.best_neg_log_p is None else f"{p.best_neg_log_p:.1f}"
             self._set_status(context, f"Motion Grammar: iteration {p.iteration}, best -log P "
                                       f"{best}, {p.elapsed:.1f} s (Esc to cancel)")
-            return {'RUNNING_MODAL'} if not job.cancel_token.cancelled else {'RUNNING_MODAL'}
+            return {'RUNNING_MODAL'}
         context.window_manager.event_timer_remove(self._timer)
         return self._finish(context, job)
 

@@ -59,10 +59,12 @@ def _store_problems(state, problems) -> None:
     state.problem_index = 0
 
 
-def _summary(diagram) -> str:
+def _summary(diagram, analysis=None) -> str:
     n_off = sum(p.team == "offense" for p in diagram.players)
-    return (f"{diagram.name or 'diagram'}: {n_off} offense, {len(diagram.players) - n_off} "
+    text = (f"{diagram.name or 'diagram'}: {n_off} offense, {len(diagram.players) - n_off} "
             f"defense, {len(diagram.elements)} elements")
+    holder = getattr(analysis, "ball_holder", None)
+    return f"{text}; {holder} starts with the ball" if holder else text
 
 
 def read_board(context, operator=None):
@@ -71,7 +73,7 @@ def read_board(context, operator=None):
     result = gpb.read_diagram(gpb.tactics_object(context.scene), grammar=state.grammar or None)
     _store_problems(state, result.problems)
     if result.ok:
-        state.summary = _summary(result.diagram)
+        state.summary = _summary(result.diagram, result.analysis)
         state.diagram_json = json.dumps(result.diagram.to_json())
     else:
         state.summary = f"{len(result.problems)} problem(s): see the list"
@@ -185,22 +187,26 @@ class MOTIONGRAMMAR_OT_tactics_import(bpy.types.Operator, ImportHelper):
     filter_glob: StringProperty(default="*.json", options={'HIDDEN'})
 
     def execute(self, context):
-        from ..motion_grammar_addon.tactics import analyse, load_diagram
+        from ..motion_grammar_addon.tactics import load_diagram
 
         state = tactics_state(context)
         try:
             diagram = load_diagram(self.filepath)
-            analyse(diagram, state.grammar or None)
         except DiagramError as exc:
+            problems = exc.problems or [str(exc)]
+            analysis = None
+        else:
+            analysis, problems = gpb.check_play(diagram, state.grammar or None)
+        if problems:
             state.problems.clear()
-            for msg in exc.problems or [str(exc)]:
+            for msg in problems:
                 state.problems.add().message = msg
             state.summary = f"{self.filepath}: not imported"
-            self.report({'ERROR'}, f"{exc}: {(exc.problems or [''])[0]}")
+            self.report({'ERROR'}, f"{self.filepath} not imported: {problems[0]}")
             return {'CANCELLED'}
         gpb.draw_diagram(diagram, context.scene)
         state.problems.clear()
-        state.summary = _summary(diagram)
+        state.summary = _summary(diagram, analysis)
         state.diagram_json = json.dumps(diagram.to_json())
         self.report({'INFO'}, f"Imported {state.summary}")
         return {'FINISHED'}

@@ -102,12 +102,14 @@ def _evaluate(args: argparse.Namespace) -> int:
 def _discover(args: argparse.Namespace) -> int:
     from ..embedding.bundle import load_model
     from ..embedding.corpus import prepare_motion
-    from ..embedding.discover import discover
+    from ..embedding.discover import discover, to_source_frames
     from ..motion import read_bvh
     model = load_model(args.model)
-    motion = prepare_motion(read_bvh(args.take))
+    raw = read_bvh(args.take)
+    motion = prepare_motion(raw)
     seg, probs = model.predict_motion(motion, where=str(args.take))
-    clips = discover(seg, probs, model.terminals, min_length=args.min_length)
+    clips = to_source_frames(discover(seg, probs, model.terminals, min_length=args.min_length),
+                             raw, motion)
     if args.json:
         print(json.dumps([c.to_json() for c in clips]))
     else:

@@ -64,3 +64,14 @@ def velocity_boundaries(world_positions: np.ndarray, min_gap: int = 6) -> np.nda
     speed = np.linalg.norm(np.diff(world_positions, axis=0), axis=2).sum(axis=1)
     speed = np.concatenate([speed[:1], speed])
     return local_minima(speed, min_gap=min_gap, smooth=5)
+
+
+def to_source_frames(clips: list[ProposedClip], source, prepared) -> list[ProposedClip]:
+    """Clips found on the prepared take (30 fps, no converter T-pose) in the source's frames."""
+    from ..motion.bvh import has_converter_tpose
+    offset = int(has_converter_tpose(source))          # the dropped frame 0
+    scale = source.fps / prepared.fps
+    last = source.num_frames - 1
+    return [ProposedClip(min(last, offset + round(c.start * scale)),
+                         min(last, offset + round(c.end * scale)), c.terminal, c.confidence)
+            for c in clips]

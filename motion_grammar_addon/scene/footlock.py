@@ -17,7 +17,7 @@ from ._quat import quat_nlerp
 from .kinematics import forward_positions, joint_index
 from .metrics import CONTACT_HEIGHT, SKATE_STEP
 
-RAMP = 3
+RAMP = 6      # frames over which a lock fades in before and out after a contact
 
 
 def _rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -82,28 +82,54 @@ def lock_feet(skeleton, root: np.ndarray, rot: np.ndarray, raw_positions: np.nda
         if not runs:
             continue
         pos, world = forward_positions(skeleton, root, rot, with_rotations=True)
+        # each contact run pins the ankle xy (and the foot's angle) to where it began; around
+        # the run the correction at its first/last frame fades out as an offset, so a foot in
+        # swing keeps its own motion (no lag, no catch-up snap)
         weight = np.zeros(frames)
-        target = pos[:, ankle].copy()
-        foot_q = world[:, ankle].copy()
+        acc_xy = np.zeros((frames, 2))
+        acc_q = np.zeros((frames, 4))
+        acc_w = np.zeros(frames)
+        ramp = 1.0 - np.arange(1, RAMP + 1) / (RAMP + 1)
         for a, b in runs:
-            anchor = pos[a, ankle, :2].copy()
-            anchor_q = world[a, ankle].copy()
-            target[a:b + 1, :2] = anchor
-            foot_q[a:b + 1] = anchor_q
-            weight[a:b + 1] = 1.0
-            for k in range(1, RAMP + 1):         # fade in before and out after the contact
-                w = 1.0 - k / (RAMP + 1)
-                for f in (a - k, b + k):
-                    if 0 <= f < frames and weight[f] < w:
-                        weight[f] = w
-                        target[f, :2] = anchor
-                        foot_q[f] = anchor_q
+            anchor = pos[a, ankle, :2]
+            anchor_q = world[a, ankle]
+            corr = np.zeros((frames, 2))
+            corr_q = np.tile(world[:, ankle][:1] * 0, (frames, 1))
+            w_run = np.zeros(frames)
+            w_run[a:b + 1] = 1.0
+            corr[a:b + 1] = anchor - pos[a:b + 1, ankle, :2]
+            # rotation offsets that take the foot to its anchor angle
+            offs = quat_mul(anchor_q[None], quat_inv(world[:, ankle]))
+            corr_q[a:b + 1] = offs[a:b + 1]
+            for edge, side in ((a, np.arange(a - 1, a - RAMP - 1, -1)),
+                               (b, np.arange(b + 1, b + RAMP + 1))):
+                ok = (side >= 0) & (side < frames)
+                frames_ok, w_ok = side[ok], ramp[ok]
+                better = w_ok > w_run[frames_ok]
+                frames_ok, w_ok = frames_ok[better], w_ok[better]
+                w_run[frames_ok] = w_ok
+                corr[frames_ok] = corr[edge]
+                corr_q[frames_ok] = offs[edge]
+            acc_xy += w_run[:, None] * corr
+            acc_q += w_run[:, None] * corr_q * np.where(corr_q[:, :1] < 0, -1.0, 1.0)
+            acc_w += w_run
+            weight = np.maximum(weight, w_run)
+        has = acc_w > 0
+        target = pos[:, ankle].copy()
+        # weight-normalised correction times the strongest weight: overlapping runs blend
+        mean_corr = np.zeros((frames, 2))
+        mean_corr[has] = acc_xy[has] / acc_w[has, None]
+        target[:, :2] += mean_corr * weight[:, None]
+        off_q = np.tile(np.array([1.0, 0.0, 0.0, 0.0]), (frames, 1))
+        off_q[has] = acc_q[has] / np.linalg.norm(acc_q[has], axis=1, keepdims=True)
+        ident = np.tile(np.array([1.0, 0.0, 0.0, 0.0]), (frames, 1))
+        off_q = quat_nlerp(ident, off_q, weight[:, None])
+        foot_q = quat_mul(off_q, world[:, ankle])
         idx = np.flatnonzero(weight > 0)
         if not idx.size:
             continue
         H, K, A = pos[idx, hip], pos[idx, knee], pos[idx, ankle]
-        w = weight[idx, None]
-        T = A * (1 - w) + target[idx] * w
+        T = target[idx]
         l1 = np.linalg.norm(K - H, axis=1)
         l2 = np.linalg.norm(A - K, axis=1)
         d_vec = T - H
@@ -122,7 +148,7 @@ def lock_feet(skeleton, root: np.ndarray, rot: np.ndarray, raw_positions: np.nda
         w_hip_parent = world[idx, parents[hip]]
         w_up = world[idx, hip]
         w_leg = world[idx, knee]
-        w_foot = quat_nlerp(world[idx, ankle], foot_q[idx], w)   # planted foot keeps its angle
+        w_foot = foot_q[idx]                     # a planted foot keeps its angle
         w_up_new = quat_mul(r1, w_up)
         w_leg_new = quat_mul(r2, quat_mul(r1, w_leg))
         rot[idx, hip] = quat_mul(quat_inv(w_hip_parent), w_up_new)

@@ -58,11 +58,7 @@ class SceneEval:
         three times, so the proposals go after violations first."""
         out = np.zeros(self.players[p].n)
         for fi in self.by_player[p]:
-            term = self.terms[fi]
-            boost = 3.0 if term.violations else 1.0
-            for (who, lo, hi, amount) in term.blame:
-                if who == p and hi > lo:
-                    out[lo:hi] += boost * amount / (hi - lo)
+            _add_blame(out, self.terms[fi], p, 1.0)
         return out
 
     def apply(self, i: int, state: PlayerState):
@@ -80,8 +76,18 @@ class SceneEval:
             self.terms[fi] = t
             affected.update(self.factors[fi].players)
         old_blame = [(p, self.blame[p]) for p in affected]
+        same_length = state.n == old_state.n
         for p in affected:
-            self.blame[p] = self._blame_of(p)
+            if p == i and not same_length:
+                self.blame[p] = self._blame_of(p)
+                continue
+            b = self.blame[p].copy()     # undo keeps the old array
+            for fi, old in old_terms:
+                if p in self.factors[fi].players:
+                    _add_blame(b, old, p, -1.0)
+                    _add_blame(b, self.terms[fi], p, 1.0)
+            np.maximum(b, 0.0, out=b)
+            self.blame[p] = b
         return (i, old_state, old_terms, old_blame)
 
     def undo(self, record) -> None:
@@ -139,6 +145,14 @@ def fill_clips(ctx: Context, players: list[PlayerState], i: int, tree, tokens, k
                           place[1] + sn * adv[0] + cs * adv[1], place[2] + adv[2]])
         frame += int(feats.length[c])
     return with_clips(spec, feats, state, np.asarray(clips, dtype=np.int64))
+
+
+def _add_blame(out: np.ndarray, term: Term, p: int, sign: float) -> None:
+    boost = sign * (3.0 if term.violations else 1.0)
+    n = out.shape[0]
+    for (who, lo, hi, amount) in term.blame:
+        if who == p and hi > lo and hi <= n:
+            out[lo:hi] += boost * amount / (hi - lo)
 
 
 def _focused(sel, focus: int | None):

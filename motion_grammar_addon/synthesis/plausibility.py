@@ -99,7 +99,16 @@ class SegmentFactor:
         pos = st.inst.pose_at(frames)[:, :2]
         el = seg.elements[-1] if seg.elements else None
         if seg.path is not None:
-            end = float(np.hypot(*(st.inst.pose_at([b])[0, :2] - seg.path[-1])))
+            if self.segment >= st.anchor_tok.shape[0]:
+                # a last path with no event after it: the player must get there (closest
+                # approach), and may go on acting afterwards
+                gaps = np.hypot(pos[:, 0] - seg.path[-1][0], pos[:, 1] - seg.path[-1][1])
+                reach = int(np.argmin(gaps))
+                end = float(gaps[reach])
+                b = int(frames[reach])
+                pos = pos[:reach + 1]
+            else:
+                end = float(np.hypot(*(st.inst.pose_at([b])[0, :2] - seg.path[-1])))
             dist, _ = polyline_project(pos, seg.path, seg.cum)
             dev = float(dist.mean()) if dist.size else 0.0
             energy = (rule(end, w.c_pos, tol.path_end, w.barrier)
@@ -341,11 +350,22 @@ class DefenderFactor:
     defender: int
     opponent: int
     step: int = 6
+    offense: tuple[int, ...] = ()     # a defender with a drawn path guards the nearest of these
     name: str = "defense"
 
     @property
     def players(self):
-        return (self.defender, self.opponent)
+        return (self.defender, self.opponent) + tuple(o for o in self.offense
+                                                      if o != self.opponent)
+
+    def _opponent_at(self, players, frames):
+        if not self.offense:
+            return players[self.opponent].inst.pose_at(frames)[:, :2]
+        sd = players[self.defender]
+        mine = sd.inst.pose_at(frames)[:, :2]
+        cands = np.stack([players[o].inst.pose_at(frames)[:, :2] for o in self.offense])
+        d = np.hypot(cands[..., 0] - mine[None, :, 0], cands[..., 1] - mine[None, :, 1])
+        return cands[np.argmin(d, axis=0), np.arange(len(frames))]
 
     def evaluate(self, ctx, players, report=False) -> Term:
         sd, so = players[self.defender], players[self.opponent]
@@ -356,7 +376,7 @@ class DefenderFactor:
         n = max(sd.inst.num_frames, so.inst.num_frames)
         frames = np.arange(0, n, self.step)
         mine = sd.inst.pose_at(frames)
-        opp = so.inst.pose_at(frames)[:, :2]
+        opp = self._opponent_at(players, frames)
         delta = opp - mine[:, :2]
         d = np.hypot(delta[:, 0], delta[:, 1])
         clip = np.searchsorted(sd.inst.start, frames, side="right") - 1
@@ -374,7 +394,7 @@ class DefenderFactor:
             per = per + np.maximum(d - 2.5, 0.0) / w.c_dist
         per = per * (self.step / ctx.features.fps)
         # guard clips: the grammar's band at the clip midpoint, with tolerance
-        gd = so.inst.pose_at(sd.inst.mid_frame)[:, :2] - sd.inst.mid_pose[:, :2]
+        gd = self._opponent_at(players, sd.inst.mid_frame) - sd.inst.mid_pose[:, :2]
         gdist = np.hypot(gd[:, 0], gd[:, 1])
         is_guard = _defense_codes(sd.tokens) == 0
         bad = is_guard & ((gdist < tol.guard_min) | (gdist > tol.guard_max))
@@ -542,7 +562,10 @@ def build_factors(problem: Problem, tol: Tolerances) -> list:
         for j in range(len(spec.segments)):
             factors.append(SegmentFactor(i, j))
         if spec.team == "defense" and spec.marks is not None:
-            factors.append(DefenderFactor(i, problem.player_index(spec.marks)))
+            offense = ()
+            if any(s.path is not None for s in spec.segments):
+                offense = tuple(p.index for p in problem.players if p.team == "offense")
+            factors.append(DefenderFactor(i, problem.player_index(spec.marks), offense=offense))
     for element, player, anchor in problem.shots:
         factors.append(ShotFactor(player, anchor, element))
     for link in problem.passes:

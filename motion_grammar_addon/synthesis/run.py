@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import logging
 import math
+import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -60,6 +61,11 @@ def library_features(library) -> LibraryFeatures:
     _FEATURE_CACHE.clear()
     _FEATURE_CACHE[id(library)] = (library, feats)
     return feats
+
+
+def _cpu() -> float:
+    t = os.times()
+    return t.user + t.system + t.children_user + t.children_system
 
 
 def _resolve(diagram, library, grammar):
@@ -212,9 +218,10 @@ def synthesize(diagram, library, grammar="basketball", *, seed: int = 0,
                progress: Callable[[dict], None] | None = None,
                cancel: CancelToken | None = None, weights: Weights | None = None,
                tolerances: Tolerances | None = None, processes: bool | None = None,
-               ) -> SynthesisResult:
+               until_feasible: bool = True) -> SynthesisResult:
     """Multi-level MCMC with parallel tempering (see the module docstring)."""
     started = time.perf_counter()
+    cpu0 = _cpu()
     from ..tactics import analyse
     weights = weights or Weights()
     tol = tolerances or Tolerances()
@@ -242,36 +249,47 @@ def synthesize(diagram, library, grammar="basketball", *, seed: int = 0,
                  temperature=0.5, inner=20)
     # a short in-process warm-up: enough for most incremental updates
     warm_rounds = 0
-    stopped_by = ""
+    history = []
     while warm_rounds < (4 if reused else 1):
         cold.run(3, should_stop=(lambda: cancel is not None and cancel.cancelled))
         warm_rounds += 1
+        history.append((time.perf_counter() - started, cold.best_key[1], cold.best_key[0]))
+        if progress is not None:
+            progress({"round": warm_rounds, "elapsed": round(history[-1][0], 3),
+                      "iterations": cold.stats.qi_proposed,
+                      "acceptance": [round(cold.stats.acceptance()["inner"], 3)],
+                      "structural_acceptance": [round(cold.stats.acceptance()["structural"], 3)],
+                      "best_neg_log_p": round(cold.best_key[1], 3),
+                      "best_violations": cold.best_key[0], "temperatures": [cold.temperature]})
         if cold.best_key[0] == 0 or (cancel is not None and cancel.cancelled):
             break
         if time.perf_counter() - started > time_limit:
             break
-    if cold.best_key[0] == 0:
-        if not (cancel is not None and cancel.cancelled):
+    if cold.best_key[0] == 0 and until_feasible:
+        if not reused and not (cancel is not None and cancel.cancelled):   # a short polish
             cold.run(2, should_stop=(lambda: cancel is not None and cancel.cancelled))
         best_players, best_key = cold.best_players, cold.best_key
         stats = {"rounds": warm_rounds, "iterations": cold.stats.qi_proposed,
-                 "acceptance": [cold.stats.acceptance()], "stopped_by": "feasible"}
+                 "acceptance": [cold.stats.acceptance()], "stopped_by": "feasible",
+                 "history": history}
     elif (cancel is not None and cancel.cancelled) or time.perf_counter() - started > time_limit:
         best_players, best_key = cold.best_players, cold.best_key
         stats = {"rounds": warm_rounds, "iterations": cold.stats.qi_proposed,
-                 "acceptance": [cold.stats.acceptance()],
+                 "acceptance": [cold.stats.acceptance()], "history": history,
                  "stopped_by": "cancelled" if cancel is not None and cancel.cancelled
                  else "time limit"}
     else:
         res = run_tempering(ctx, grammar, factors, players, seed=seed, chains=max(1, chains),
                             time_limit=time_limit, started=started, cancel=cancel,
-                            progress=progress, first=cold, processes=processes)
+                            progress=progress, first=cold, processes=processes,
+                            polish_rounds=2 if until_feasible else 10 ** 9)
         best_players, best_key = res.best_players, res.best_key
         stats = {"rounds": res.rounds + warm_rounds,
                  "iterations": res.iterations + cold.stats.qi_proposed,
                  "acceptance": res.acceptance, "swaps": [res.swaps_accepted, res.swaps_proposed],
-                 "history": res.history, "stopped_by": res.stopped_by}
+                 "history": history + res.history, "stopped_by": res.stopped_by}
     stats["sampling_seconds"] = time.perf_counter() - started
+    stats["sampling_cpu_seconds"] = _cpu() - cpu0   # this process + joined chain processes
     if cancel is not None and cancel.cancelled:
         stats["stop_latency"] = time.perf_counter() - getattr(cancel, "cancelled_at", 0.0)
     final = SceneEval(ctx, factors, best_players)

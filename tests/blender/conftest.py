@@ -90,3 +90,16 @@ def mocap_files(shared_mocap):
         "cmu_mb2": (sorted((shared_mocap / "cmu_mb2").glob("*.bvh"))[0], "cmu"),
         "cmu16": (shared_mocap / "cmu16_30fps_cm" / "16_11_1.bvh", "cm"),
     }
+
+
+def pytest_sessionfinish(session, exitstatus):
+    session.config._mg_exitstatus = int(exitstatus)
+
+
+def pytest_unconfigure(config):
+    """bpy 4.5 deadlocks at exit if any test left an Operator/Panel registered; the session
+    is over and reported here, so leave without running Blender's exit handlers."""
+    if bpy.app.version < (5, 0, 0) and hasattr(config, "_mg_exitstatus"):
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(config._mg_exitstatus)

@@ -221,3 +221,17 @@ def test_load_library_file_and_refuse_merging_bvh(snu_take, prefixed_files, tmp_
     assert len(lib.clips) == count and len(lib.sources) == 1
     assert bpy.ops.motion_grammar.rebuild_library() == {'FINISHED'}
     assert len(lib.clips) == count and Path(lib.library_file) == lib_file
+
+
+def test_malformed_bvh_is_reported_with_file_and_line(tmp_path, shared_mocap, mg):
+    text = (shared_mocap / "cmu16_30fps_cm" / "16_11_1.bvh").read_bytes()
+    bad = tmp_path / "walk_broken.bvh"
+    cut = text.rindex(b"\n", 0, int(len(text) * 0.6)) + 1
+    bad.write_bytes(text[:cut])                              # MOTION block cut after a line
+    with pytest.raises(RuntimeError) as info:
+        bpy.ops.motion_grammar.import_bvh(source='FILES', directory=str(tmp_path),
+                                          files=[{"name": bad.name}])
+    message = str(info.value)
+    assert "walk_broken.bvh:" in message and "truncated" in message.lower()
+    assert len(_lib().clips) == 0 and len(_lib().sources) == 0
+    assert not [o for o in bpy.data.objects if o.type == 'ARMATURE']

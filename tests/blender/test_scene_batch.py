@@ -59,10 +59,11 @@ def test_demo_road_from_a_fresh_copy(tmp_path, engine):
             clone.mkdir(), shutil.copy2(REPO / item, clone / item))
     for folder in ("motion_grammar_addon", "blender_io", "operators", "panels", "sample_blends"):
         shutil.copytree(REPO / folder, clone / folder,
-                        ignore=shutil.ignore_patterns("__pycache__", "*.blend", "*.blend1"))
-    made = _run(["sample_blends/make_sample.py"], cwd=clone, timeout=120)
-    assert made.returncode == 0, made.stderr[-2000:]
-    blend = clone / "sample_blends" / "pass_and_shoot.blend"
+                        ignore=shutil.ignore_patterns("__pycache__", "*.blend1"))
+    blend = clone / "sample_blends" / "pass_and_shoot.blend"       # shipped with the clone
+    if not blend.is_file():
+        made = _run(["sample_blends/make_sample.py"], cwd=clone, timeout=120)
+        assert made.returncode == 0, made.stderr[-2000:]
     assert blend.is_file()
     out = clone / "out" / "demo"
     res = _run(["batch_render.py", "--blend", str(blend), "--out", str(out), "--engine", engine,
@@ -70,3 +71,11 @@ def test_demo_road_from_a_fresh_copy(tmp_path, engine):
     assert res.returncode == 0, res.stdout[-1500:] + res.stderr[-2500:]
     assert (out / "pass_and_shoot.mp4").stat().st_size > 1000
     assert (out / "pass_and_shoot.plan.json").is_file()
+
+
+def test_make_sample_draws_a_readable_sketch(tmp_path):
+    out = tmp_path / "sample.blend"
+    made = _run([str(REPO / "sample_blends" / "make_sample.py"), "--out", str(out)],
+                cwd=tmp_path, timeout=120)
+    assert made.returncode == 0, made.stderr[-2000:]
+    assert "4 players" in made.stdout and out.stat().st_size > 10000

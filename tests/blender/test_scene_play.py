@@ -225,8 +225,8 @@ def test_tiny_render_shows_players_on_the_floor(mg, library, plan, tmp_path):
 
 
 def test_synthesis_panel_and_operators_are_registered(addon, mg):
-    for idname in ("MOTIONGRAMMAR_OT_synthesize", "MOTIONGRAMMAR_OT_synthesize_update",
-                   "MOTIONGRAMMAR_OT_synthesize_cancel", "MOTIONGRAMMAR_OT_bake_play",
+    for idname in ("MOTION_GRAMMAR_OT_synthesize", "MOTION_GRAMMAR_OT_synthesize_update",
+                   "MOTION_GRAMMAR_OT_synthesize_cancel", "MOTION_GRAMMAR_OT_bake_play",
                    "MOTIONGRAMMAR_PT_synthesis"):
         assert hasattr(bpy.types, idname), idname
     panel = mg("panels.synthesis_panel")

@@ -423,6 +423,7 @@ def test_draw_buttons_set_material_and_step_layer(gpb, board):
         assert gpb.material_kind(board.active_material) == kind
         assert board.data.layers.active.name == "Step 2"
     assert bpy.context.view_layer.objects.active == board
+    assert board.mode == 'OBJECT'              # background: state only, no Draw mode
     bpy.ops.motion_grammar.tactics_new_step()
     assert board.data.layers.active.name == "Step 3"
     assert bpy.context.window_manager.mg_tactics.step == 3
@@ -431,6 +432,8 @@ def test_draw_buttons_set_material_and_step_layer(gpb, board):
 def test_panel_draws(mg):
     """The panel's draw() runs against a real layout-like recorder (no UI headless)."""
     panel_mod = mg("panels.tactics_panel")
+    assert hasattr(bpy.types, "MOTIONGRAMMAR_PT_tactics")         # registered by the add-on
+    assert hasattr(bpy.types, "MOTION_GRAMMAR_OT_tactics_read")    # RNA name from bl_idname
     calls = []
 
     class Layout:
@@ -523,3 +526,43 @@ def test_new_court_operator_builds_court_board_and_camera(gpb, mg):
     assert gpb.tactics_object(bpy.context.scene) is not None
     assert "Court" in bpy.context.scene.collection.children
     assert "Tactics" in bpy.context.scene.collection.children
+
+
+def test_read_reports_the_ball_holder(gpb, board):
+    sketch(gpb, board, _example("give_and_go.json"))
+    assert bpy.ops.motion_grammar.tactics_read() == {'FINISHED'}
+    state = bpy.context.window_manager.mg_tactics
+    assert state.summary.endswith("A1 starts with the ball"), state.summary
+    assert json.loads(state.diagram_json)["elements"][0] == {"type": "pass", "from": "A1", "to": "A2"}
+
+
+@pytest.mark.parametrize("text, words", [
+    ('{"format": "motion-grammar/diagram@1", "name": "x", "players": [', "line 1"),
+    (json.dumps({"format": "motion-grammar/diagram@1", "name": "x", "court": "fiba-half",
+                 "players": [{"id": "A1", "team": "offense", "at": [0, 5]}],
+                 "elemnts": []}), "elements"),
+])
+def test_import_of_a_malformed_file_names_the_problem(gpb, board, tmp_path, text, words):
+    path = tmp_path / "bad.json"
+    path.write_text(text)
+    sketch(gpb, board, _example("give_and_go.json"))
+    before = _scene_state(gpb, board)
+    with pytest.raises(RuntimeError, match="not imported"):
+        bpy.ops.motion_grammar.tactics_import(filepath=str(path))
+    assert _scene_state(gpb, board) == before
+    messages = " ".join(p.message for p in bpy.context.window_manager.mg_tactics.problems)
+    assert words in messages, messages
+
+
+def test_reading_uses_world_positions_of_a_moved_board(gpb, tactics, board):
+    data = _example("give_and_go.json")
+    gpb.draw_diagram(tactics.load_diagram(data), bpy.context.scene)
+    board.location.x += 0.2                     # someone nudged the board object...
+    for label in [o for o in bpy.data.objects if o.type == 'FONT']:
+        label.location.x += 0.2                 # ...together with its labels
+    result = gpb.read_diagram(board, grammar=None)
+    assert result.ok, [p.message for p in result.problems]
+    read = result.diagram
+    a1 = next(p for p in read.players if p.id == "A1")
+    assert a1.at == pytest.approx((-2.8, 7.5), abs=1e-3)
+    assert read.elements[1].path[-1] == pytest.approx((-0.2, 1.6), abs=1e-3)

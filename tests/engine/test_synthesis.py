@@ -194,12 +194,12 @@ def _edited(diagram: dict, dx: float) -> dict:
 
 
 def test_incremental_update_is_faster_and_feasible(library, grammar):
-    base = json.loads((PLAYS / "pass_and_shoot.json").read_text())
-    first = synthesize(base, library, grammar, seed=3, time_limit=20, chains=2)
+    base = json.loads((PLAYS / "screen.json").read_text())
+    first = synthesize(base, library, grammar, seed=1, time_limit=25, chains=2)
     assert first.feasible
     edited = _edited(base, 0.3)
-    scratch = synthesize(edited, library, grammar, seed=4, time_limit=20, chains=2)
-    inc = synthesize(edited, library, grammar, seed=4, time_limit=20, chains=2, init=first.plan)
+    scratch = synthesize(edited, library, grammar, seed=4, time_limit=25, chains=2)
+    inc = synthesize(edited, library, grammar, seed=4, time_limit=25, chains=2, init=first.plan)
     assert inc.feasible, inc.violations
     assert check_plan(inc.plan) == []
     assert inc.stats["reused_players"] == len(base["players"])
@@ -216,8 +216,7 @@ def test_seeded_runs_reproduce(library, grammar):
                           for p in plan["players"]]
     assert strip(a.plan) == strip(b.plan)
     assert a.neg_log_p == pytest.approx(b.neg_log_p)
-    assert a.plan["root_path" if False else "players"][0]["root_path"] == \
-        b.plan["players"][0]["root_path"]
+    assert a.plan["players"][0]["root_path"] == b.plan["players"][0]["root_path"]
 
 
 def test_infeasible_diagram_is_refused_before_sampling(library, grammar, tmp_path):

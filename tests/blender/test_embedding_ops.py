@@ -1,0 +1,370 @@
+"""The Embedding UI on real capture: Discover clips on an SNU take with the shipped model
+(markers + list = the engine's discover output), review (accept, relabel, reject) and Add to
+library (exactly those clips, no duplicates on a second press, undo), Train embedding in
+background on a tiny SNU subset, a CMU take refused, and the no-torch path (bpy 5.0 venv).
+
+Where torch is missing (the bpy 5.0 venv), the review/library test gets the proposals from the
+engine CLI ``embed discover --json`` run by the torch venv, so the Blender side is still
+tested on 5.0 with the model's real output.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import subprocess
+from pathlib import Path
+
+import bpy
+import numpy as np
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+TORCH_PYTHON = REPO / ".venv" / "bin" / "python"
+
+
+def _has_torch() -> bool:
+    try:
+        import torch  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+HAS_TORCH = _has_torch()
+needs_torch = pytest.mark.skipif(not HAS_TORCH, reason="torch is not installed in this venv")
+
+
+def _emb():
+    return bpy.context.scene.mg_embedding
+
+
+def _lib():
+    return bpy.context.scene.motion_grammar_library
+
+
+@pytest.fixture(scope="session")
+def snu_take(shared_mocap) -> Path:
+    return shared_mocap / "snu_basketball" / "motion" / "s_003_1_1.bvh"
+
+
+@pytest.fixture(scope="session")
+def ops(mg):
+    return mg("operators.embedding_ops")
+
+
+@pytest.fixture(scope="session")
+def engine_proposals(snu_take, mg) -> list[dict]:
+    """The engine's discover output for the SNU take with the shipped model."""
+    if HAS_TORCH:
+        bundle = mg("motion_grammar_addon.embedding.bundle")
+        corpus = mg("motion_grammar_addon.embedding.corpus")
+        discover = mg("motion_grammar_addon.embedding.discover")
+        motion_pkg = mg("motion_grammar_addon.motion")
+        model = bundle.load_model()
+        seg, probs = model.predict_motion(corpus.prepare_motion(motion_pkg.read_bvh(snu_take)))
+        return [c.to_json() | {"confidence": c.confidence}
+                for c in discover.discover(seg, probs, model.terminals)]
+    if not TORCH_PYTHON.exists():
+        pytest.skip("no torch here and no .venv with torch to run the engine CLI")
+    out = subprocess.run([str(TORCH_PYTHON), "-m", "motion_grammar_addon", "embed", "discover",
+                          str(snu_take), "--json"], cwd=REPO, capture_output=True, text=True,
+                         timeout=300, env={**os.environ, "PYTHONPATH": str(REPO)})
+    assert out.returncode == 0, out.stderr
+    return json.loads(out.stdout)
+
+
+def _show(ops, mg, snu_take, proposals: list[dict]):
+    """Discover through the operator (torch) or show the CLI's proposals (no torch)."""
+    if HAS_TORCH:
+        assert bpy.ops.motion_grammar.discover_clips(filepath=str(snu_take)) == {'FINISHED'}
+        return
+    discover = mg("motion_grammar_addon.embedding.discover")
+    clips = [discover.ProposedClip(p["start"], p["end"], p["terminal"], p["confidence"])
+             for p in proposals]
+    obj = ops.find_take(bpy.context.scene, snu_take) or ops.import_take(bpy.context, snu_take)
+    ops.show_proposals(bpy.context.scene, obj,
+                       ops.TakeProposals(snu_take, 797, 30.0, clips, "engine CLI"))
+
+
+def _markers():
+    return sorted((m.frame, m.name) for m in bpy.context.scene.timeline_markers)
+
+
+# ------------------------------------------------------------------ discover
+@needs_torch
+def test_discover_shows_the_engines_clips_as_markers_and_list(snu_take, engine_proposals, ops):
+    assert len(engine_proposals) >= 5
+    assert bpy.ops.motion_grammar.discover_clips(filepath=str(snu_take)) == {'FINISHED'}
+    props = _emb()
+    items = [(i.start, i.end, i.terminal, round(i.confidence, 4)) for i in props.proposals]
+    assert items == [(p["start"], p["end"], p["terminal"], round(p["confidence"], 4))
+                     for p in engine_proposals]
+    assert all(i.state == 'PENDING' and i.proposed == i.terminal for i in props.proposals)
+    expected = sorted((1 + p["start"], f"{p['terminal']} {p['confidence']:.2f}")
+                      for p in engine_proposals)
+    assert _markers() == expected
+    # the take is an armature with its action over the whole file, source path recorded
+    take = props.take_object
+    assert take is not None and take.type == 'ARMATURE'
+    assert ops.take_source(take) == str(snu_take)
+    action = take.animation_data.action
+    assert tuple(round(v) for v in action.frame_range) == (1, 797)
+    assert (bpy.context.scene.frame_start, bpy.context.scene.frame_end) == (1, 797)
+    # again on the active take: same armature, markers replaced, not doubled
+    objects = len(bpy.data.objects)
+    bpy.context.view_layer.objects.active = take
+    assert bpy.ops.motion_grammar.discover_clips('EXEC_DEFAULT', use_active=True) == {'FINISHED'}
+    assert len(bpy.data.objects) == objects
+    assert _markers() == expected
+    # selecting a clip in the list jumps to it
+    props.active_index = 3
+    assert bpy.context.scene.frame_current == 1 + engine_proposals[3]["start"]
+
+
+@needs_torch
+def test_cmu_take_is_refused_and_nothing_changes(snu_take, shared_mocap, ops, mg):
+    cmu = sorted((shared_mocap / "cmu_mb2").glob("*.bvh"))[0]
+    errors = mg("motion_grammar_addon.errors")
+    with pytest.raises(errors.LibraryError) as info:
+        ops.propose_clips(cmu)
+    assert "another skeleton" in str(info.value) and "embed train" in str(info.value.hint)
+    assert bpy.ops.motion_grammar.discover_clips(filepath=str(snu_take)) == {'FINISHED'}
+    before = (_markers(), [(i.start, i.terminal) for i in _emb().proposals],
+              sorted(o.name for o in bpy.data.objects), len(bpy.data.actions),
+              _emb().take_file)
+    with pytest.raises(RuntimeError, match="another skeleton"):
+        bpy.ops.motion_grammar.discover_clips(filepath=str(cmu))
+    after = (_markers(), [(i.start, i.terminal) for i in _emb().proposals],
+             sorted(o.name for o in bpy.data.objects), len(bpy.data.actions),
+             _emb().take_file)
+    assert after == before
+
+
+# ------------------------------------------------------------------ review + library
+def test_review_and_add_accepted_to_library(snu_take, engine_proposals, ops, mg, tmp_path):
+    bpy.ops.wm.save_as_mainfile(filepath=str(tmp_path / "review.blend"))
+    _show(ops, mg, snu_take, engine_proposals)
+    props = _emb()
+    items = list(props.proposals)
+    assert len(items) == len(engine_proposals)
+    keep, relabel = items[1], items[2]
+    new_label = next(t for t in ("pass", "catch", "dribble") if t != relabel.proposed)
+    keep.state = 'ACCEPTED'
+    relabel.state = 'ACCEPTED'
+    relabel.terminal = new_label
+    for item in items:
+        if item not in (keep, relabel):
+            item.state = 'REJECTED'
+    wanted = sorted([(keep.start, keep.end, keep.proposed), (relabel.start, relabel.end, new_label)])
+    # the take armature plays the file: timeline frame 1 + f is BVH frame f (engine FK, 1 mm)
+    motion_pkg = mg("motion_grammar_addon.motion")
+    court = mg("motion_grammar_addon.motion.units").to_court_frame(
+        motion_pkg.read_bvh(snu_take), "cm")
+    world = mg("motion_grammar_addon.motion.fk").forward_kinematics(court)
+    arm = mg("blender_io.armature")
+    bpy.context.scene.frame_set(1 + relabel.start)
+    got = arm.evaluated_joint_positions(props.take_object)
+    assert np.abs(got - world[relabel.start]).max() < 1e-3
+    # markers follow the review: only the two kept, the relabelled one renamed
+    assert _markers() == sorted([(1 + keep.start, f"{keep.proposed} {keep.confidence:.2f}"),
+                                 (1 + relabel.start, f"{new_label} {relabel.confidence:.2f}")])
+
+    bpy.ops.ed.undo_push(message="before add")
+    assert bpy.ops.motion_grammar.add_discovered_clips('EXEC_DEFAULT', True) == {'FINISHED'}
+    lib = _lib()
+    got = sorted((c.start, c.end, c.terminal) for c in lib.clips)
+    assert got == wanted
+    assert all(c.action is not None and c.length == c.end - c.start + 1 for c in lib.clips)
+    assert all(c.source.endswith("s_003_1_1.bvh") or "s_003_1_1" in c.source for c in lib.clips)
+    csv_path = tmp_path / "review_discovered_clips.csv"
+    assert Path(props.discovered_csv) == csv_path
+    with csv_path.open(newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    assert sorted((int(r["start"]), int(r["end"]), r["label"]) for r in rows) == wanted
+    assert [s.kind for s in lib.sources] == ['CSV']
+    assert all(i.added_clip for i in (keep, relabel))
+
+    # a second press adds nothing
+    assert bpy.ops.motion_grammar.add_discovered_clips() == {'CANCELLED'}
+    assert sorted((c.start, c.end, c.terminal) for c in lib.clips) == wanted
+    # nor does accepting the same clips again after a fresh discovery
+    _show(ops, mg, snu_take, engine_proposals)
+    for item in _emb().proposals:
+        if (item.start, item.end) in {(w[0], w[1]) for w in wanted}:
+            item.state = 'ACCEPTED'
+            item.terminal = next(w[2] for w in wanted if (w[0], w[1]) == (item.start, item.end))
+    assert bpy.ops.motion_grammar.add_discovered_clips() == {'FINISHED'}
+    assert sorted((c.start, c.end, c.terminal) for c in _lib().clips) == wanted
+    with csv_path.open(newline="") as handle:
+        assert len(list(csv.DictReader(handle))) == 2
+
+
+
+def test_undo_of_add_to_library(snu_take, engine_proposals, ops, mg, tmp_path):
+    bpy.ops.wm.save_as_mainfile(filepath=str(tmp_path / "undo.blend"))
+    _show(ops, mg, snu_take, engine_proposals)
+    _emb().proposals[0].state = 'ACCEPTED'
+    bpy.ops.ed.undo_push(message="reviewed")
+    assert bpy.ops.motion_grammar.add_discovered_clips('EXEC_DEFAULT', True) == {'FINISHED'}
+    assert len(_lib().clips) == 1
+    bpy.ops.ed.undo()
+    assert len(_lib().clips) == 0
+    assert not _emb().proposals[0].added_clip and _emb().proposals[0].state == 'ACCEPTED'
+    # and adding again after the undo works (the CSV row is reused, not duplicated)
+    assert bpy.ops.motion_grammar.add_discovered_clips() == {'FINISHED'}
+    assert len(_lib().clips) == 1
+
+
+def test_a_file_saved_while_training_opens_idle(tmp_path):
+    _emb().running = True
+    path = tmp_path / "saved_while_training.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(path))
+    bpy.ops.wm.open_mainfile(filepath=str(path))
+    assert not _emb().running
+    assert bpy.ops.motion_grammar.train_embedding.poll()
+
+
+def test_a_library_loaded_from_a_file_is_not_rebuilt_over(snu_take, engine_proposals, ops, mg,
+                                                          tmp_path):
+    bpy.ops.wm.save_as_mainfile(filepath=str(tmp_path / "loaded.blend"))
+    shipped = mg("motion_grammar_addon.library").default_library_path()
+    assert bpy.ops.motion_grammar.load_library(filepath=str(shipped)) == {'FINISHED'}
+    clips = len(_lib().clips)
+    _show(ops, mg, snu_take, engine_proposals)
+    _emb().proposals[0].state = 'ACCEPTED'
+    with pytest.raises(RuntimeError, match="loaded from a library file"):
+        bpy.ops.motion_grammar.add_discovered_clips()
+    assert len(_lib().clips) == clips and _lib().library_file == str(shipped)
+    assert not (tmp_path / "loaded_discovered_clips.csv").exists()
+    assert not _emb().proposals[0].added_clip
+
+
+def test_review_many(snu_take, engine_proposals, ops, mg):
+    _show(ops, mg, snu_take, engine_proposals)
+    props = _emb()
+    threshold = sorted(i.confidence for i in props.proposals)[len(props.proposals) // 2]
+    props.confidence_threshold = threshold
+    assert bpy.ops.motion_grammar.review_clips(action='ACCEPT_CONFIDENT') == {'FINISHED'}
+    accepted = [i for i in props.proposals if i.state == 'ACCEPTED']
+    assert accepted and all(i.confidence >= threshold for i in accepted)
+    assert bpy.ops.motion_grammar.review_clips(action='REJECT_PENDING') == {'FINISHED'}
+    assert all(i.state in ('ACCEPTED', 'REJECTED') for i in props.proposals)
+    assert len(bpy.context.scene.timeline_markers) == len(accepted)
+    assert bpy.ops.motion_grammar.review_clips(action='RESET') == {'FINISHED'}
+    assert len(bpy.context.scene.timeline_markers) == len(props.proposals)
+
+
+def test_relabel_offers_the_grammars_terminals(mg, ops):
+    grammar = mg("motion_grammar_addon.grammar").load_grammar("basketball")
+    items = ops.MG_ProposedClip.bl_rna.properties["terminal"].enum_items
+    assert sorted(e.identifier for e in items) == sorted(grammar.terminals)
+
+
+# ------------------------------------------------------------------ training
+@pytest.fixture()
+def tiny_snu(tmp_path, shared_mocap) -> Path:
+    """Two SNU players of one take with their .lab, copied in the SNU layout."""
+    snu = shared_mocap / "snu_basketball"
+    root = tmp_path / "tiny_snu"
+    (root / "motion").mkdir(parents=True)
+    (root / "annotation").mkdir()
+    for bvh in sorted((snu / "motion").glob("s_004_1_*.bvh")):
+        (root / "motion" / bvh.name).write_bytes(bvh.read_bytes())
+    (root / "annotation" / "s_004_1.lab").write_bytes((snu / "annotation" / "s_004_1.lab")
+                                                      .read_bytes())
+    return root
+
+
+@needs_torch
+def test_train_in_background_on_the_library_sources(tiny_snu, snu_take, tmp_path, mg, ops):
+    bpy.ops.wm.save_as_mainfile(filepath=str(tmp_path / "train.blend"))
+    assert bpy.ops.motion_grammar.import_bvh(source='FOLDER', directory=str(tiny_snu)) \
+        == {'FINISHED'}
+    assert ops.training_sources(bpy.context.scene) == [tiny_snu]
+    props = _emb()
+    props.epochs = 1
+    assert bpy.ops.motion_grammar.train_embedding() == {'FINISHED'}
+    model_path = Path(props.model_file)
+    assert model_path == Path(_lib().library_file).with_suffix(".mgemb")
+    assert model_path.is_file() and not ops.partial_path(model_path).exists()
+    model = mg("motion_grammar_addon.embedding.bundle").load_model(model_path)
+    assert model.info["takes"] == ["s_004_1_1", "s_004_1_2"] and model.info["epochs"] == 1
+    assert {"dribble", "pass", "catch"} <= set(model.terminals)
+    assert not props.running and "Trained on" in props.status
+    # the scene's model is now the one Discover uses
+    assert bpy.ops.motion_grammar.discover_clips(filepath=str(snu_take)) == {'FINISHED'}
+    assert _emb().discovered_with == str(model_path)
+    assert {i.terminal for i in _emb().proposals} <= set(model.terminals)
+
+
+@needs_torch
+def test_cancelled_or_failed_training_changes_nothing(tiny_snu, tmp_path, ops):
+    out = tmp_path / "cancelled.mgemb"
+    job = ops.TrainingJob(ops.TrainInputs([tiny_snu], out, epochs=50)).start()
+    while job.poll(timeout=0.05) == "running" and job.progress.stage in ("", "reading takes"):
+        pass
+    job.cancel()
+    assert job.wait() == "cancelled"
+    job.discard()
+    assert not out.exists() and not ops.partial_path(out).exists()
+    assert job.progress.stage.startswith("layer") and job.progress.epoch >= 0
+    # a failed run through the operator: the scene keeps its model setting
+    empty = tmp_path / "no_bvh"
+    empty.mkdir()
+    props = _emb()
+    props.model_file = "/keep/this.mgemb"
+    props.train_folder = str(empty)
+    with pytest.raises(RuntimeError, match="no BVH files found"):   # invoke = execute here
+        bpy.ops.motion_grammar.train_embedding('INVOKE_DEFAULT')
+    assert props.model_file == "/keep/this.mgemb" and props.status.startswith("Failed")
+    assert not props.running
+    assert not list(empty.iterdir())
+
+
+def test_training_needs_sources(ops, mg):
+    errors = mg("motion_grammar_addon.errors")
+    with pytest.raises(errors.LibraryError, match="no source takes"):
+        ops.training_sources(bpy.context.scene)
+
+
+def test_frames_map_back_to_the_file(ops):
+    # a 120 fps file with a converter T-pose: prepared frame f is file frame 1 + 4 f
+    assert ops.to_source_frames([0, 10, 500], True, 4.0, 1000) == [1, 41, 999]
+    assert ops.to_source_frames([0, 10], False, 1.0, 797) == [0, 10]
+
+
+def test_progress_messages_parse(ops):
+    p = ops.parse_progress("layer 2: epoch 3/12 loss 0.1234", 0.4, ops.TrainProgress())
+    assert (p.stage, p.epoch, p.epochs, p.loss, p.fraction) == ("layer 2", 3, 12, 0.1234, 0.4)
+    p = ops.parse_progress("read s_004_1_1.bvh", 0.0, p)
+    assert p.stage == "reading takes" and p.epoch == 3
+
+
+# ------------------------------------------------------------------ torch missing
+@pytest.mark.skipif(HAS_TORCH, reason="torch is installed here")
+def test_without_torch_the_operators_say_how_to_add_it(snu_take, mg, tmp_path):
+    panel = mg("panels.embedding_panel")
+    assert panel.torch_available() is False
+    objects = len(bpy.data.objects)
+    with pytest.raises(RuntimeError, match="pip install torch"):
+        bpy.ops.motion_grammar.discover_clips(filepath=str(snu_take))
+    assert len(bpy.data.objects) == objects and not _emb().proposals
+    assert not bpy.context.scene.timeline_markers
+    _emb().train_folder = str(tmp_path)
+    with pytest.raises(RuntimeError, match="pip install torch"):
+        bpy.ops.motion_grammar.train_embedding()
+    assert "pip install torch" in _emb().status and not _emb().running
+
+
+def test_panels_and_operators_are_registered(mg):
+    for name in ("MOTIONGRAMMAR_PT_embedding", "MOTIONGRAMMAR_PT_embedding_train",
+                 "MOTIONGRAMMAR_PT_embedding_discover", "MOTIONGRAMMAR_UL_proposals"):
+        assert hasattr(bpy.types, name), name
+    for op in ("train_embedding", "cancel_embedding", "discover_clips", "review_clips",
+               "add_discovered_clips"):
+        rna = getattr(bpy.ops.motion_grammar, op).get_rna_type()
+        assert rna.identifier.endswith(op)
+    flags = bpy.ops.motion_grammar.add_discovered_clips.bl_options
+    assert {'REGISTER', 'UNDO'} <= set(flags)
