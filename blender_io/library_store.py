@@ -20,6 +20,7 @@ import csv
 import json
 import logging
 import os
+import shutil
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -65,7 +66,7 @@ class MG_LibrarySource(bpy.types.PropertyGroup):
 
     kind: EnumProperty(items=[('FOLDER', "Folder", ""), ('CSV', "CSV", ""), ('FILE', "File", ""),
                               ('LIBRARY', "Library file", "A whole .mglib (not merged with BVH)")])
-    path: StringProperty(subtype='FILE_PATH')
+    path: StringProperty(subtype='FILE_PATH', options={'PATH_SUPPORTS_BLEND_RELATIVE'})
     label: StringProperty(description="Label of a single file (empty: from its name)")
 
 
@@ -78,7 +79,8 @@ class MG_LibraryProps(bpy.types.PropertyGroup):
     skeleton_json: StringProperty()
     fps: FloatProperty(default=30.0)
     units: StringProperty(default="auto")
-    library_file: StringProperty(name="Library file", subtype='FILE_PATH')
+    library_file: StringProperty(name="Library file", subtype='FILE_PATH',
+                                 options={'PATH_SUPPORTS_BLEND_RELATIVE'})
     reference: PointerProperty(name="Reference armature", type=bpy.types.Object)
     filter_terminal: StringProperty(name="Terminal", description="Show only this terminal",
                                     search=lambda self, context, text: _terminals_like(self, text))
@@ -95,11 +97,41 @@ classes = (MG_LibraryClip, MG_LibrarySource, MG_LibraryProps)
 
 def register() -> None:
     bpy.types.Scene.motion_grammar_library = PointerProperty(type=MG_LibraryProps)
+    if keep_library_beside_blend not in bpy.app.handlers.save_pre:
+        bpy.app.handlers.save_pre.append(keep_library_beside_blend)
 
 
 def unregister() -> None:
+    if keep_library_beside_blend in bpy.app.handlers.save_pre:
+        bpy.app.handlers.save_pre.remove(keep_library_beside_blend)
     if hasattr(bpy.types.Scene, "motion_grammar_library"):
         del bpy.types.Scene.motion_grammar_library
+
+
+@bpy.app.handlers.persistent
+def keep_library_beside_blend(filepath: str = "", *_args) -> None:
+    """On save, copy each scene's engine library file next to the .blend and point to it
+    with a relative path, so the folder can be moved or sent as a whole."""
+    if not filepath or not hasattr(bpy.types.Scene, "motion_grammar_library"):
+        return
+    blend = Path(filepath)
+    with_library = [sc for sc in bpy.data.scenes if props(sc).library_file]
+    for scene in with_library:
+        lib_props = props(scene)
+        current = Path(bpy.path.abspath(lib_props.library_file))
+        suffix = "" if len(with_library) == 1 else f"_{bpy.path.clean_name(scene.name)}"
+        beside = blend.with_name(f"{blend.stem}{suffix}_library.mglib")
+        if not current.is_file():
+            log.warning("library file %s of scene %s is missing; not copied", current, scene.name)
+            continue
+        try:
+            same = beside.exists() and os.path.samefile(current, beside)
+            if not same:
+                shutil.copyfile(current, beside)
+        except OSError as exc:
+            log.warning("could not copy the library file beside %s: %s", blend, exc)
+            continue
+        lib_props.library_file = "//" + beside.name
 
 
 def props(scene) -> MG_LibraryProps:

@@ -25,12 +25,16 @@ def ensure_court(scene=None):
         scene.camera = cam
 
 
-def build_play(plan: dict, library, scene=None, *, with_court: bool = True) -> nla.PlayResult:
+def build_play(plan: dict, library, scene=None, *, with_court: bool = True,
+               frame_camera: bool = True) -> nla.PlayResult:
     """Apply ``plan`` to ``scene`` (replacing the play's previous tracks); returns what was built."""
     scene = scene or bpy.context.scene
     if with_court:
         ensure_court(scene)
     result = nla.apply_plan(plan, library, scene=scene)
+    if frame_camera:
+        from . import render
+        render.frame_play(scene, plan)
     log.info("play %r: %d characters, frames %d-%d", result.play, len(result.rigs),
              result.frame_start, result.frame_end)
     return result

@@ -3,7 +3,8 @@
 Engines by short name (``workbench``, ``eevee``, ``cycles``); the EEVEE id differs between
 4.5 and 5.0 (``compat.eevee_engine_id``), and 5.0 needs ``media_type = 'VIDEO'`` before
 ``FFMPEG`` (``compat.set_video_output``). The camera is the court's broadcast camera when
-there is one, else a camera made here that frames the play.
+there is one; ``frame_play`` adds a camera that keeps the whole play in view (used by
+``play.build_play``).
 """
 
 from __future__ import annotations
@@ -107,7 +108,9 @@ def _play_bounds(scene) -> tuple[np.ndarray, np.ndarray]:
 def ensure_camera(scene) -> bpy.types.Object:
     """The scene camera: the court's broadcast camera, else a play camera framing the action."""
     from . import court
-    cam = court.court_object("broadcast_camera", scene)
+    cam = bpy.data.objects.get(PLAY_CAMERA)
+    if cam is None or cam.name not in scene.objects:
+        cam = court.court_object("broadcast_camera", scene)
     if cam is None:
         cam = bpy.data.objects.get(PLAY_CAMERA)
         if cam is None:
@@ -132,6 +135,46 @@ def ensure_camera(scene) -> bpy.types.Object:
     if scene.world is None:
         scene.world = bpy.data.worlds.new("MG World")
         scene.world.color = (0.05, 0.05, 0.06)
+    return cam
+
+
+VIEW_DIRECTION = np.array([15.5, 1.0, 6.4])   # from the action toward the camera (the court's
+                                              # broadcast view: from the +x sideline, raised)
+
+
+def frame_play(scene, plan: dict, *, lens: float = 30.0, margin: float = 1.3):
+    """A camera (``MG Play Camera``) that keeps every player and the ball of ``plan`` in view.
+
+    Same viewing direction as the court's broadcast camera, aimed at the middle of everything
+    the play covers (root paths, ball path) and moved back until that fits the frame.
+    """
+    pts = [np.asarray(p["root_path"], dtype=np.float64)[:, :2] for p in plan.get("players", [])
+           if p.get("root_path")]
+    if plan.get("ball"):
+        pts.append(np.asarray(plan["ball"], dtype=np.float64)[:, :2])
+    if not pts:
+        return ensure_camera(scene)
+    pts = np.concatenate(pts)
+    lo, hi = pts.min(axis=0) - 0.8, pts.max(axis=0) + 0.8
+    centre = np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, 1.0])
+    view = VIEW_DIRECTION / np.linalg.norm(VIEW_DIRECTION)
+    aspect = scene.render.resolution_x / max(scene.render.resolution_y, 1)
+    half_w = math.atan(18.0 / lens)                 # 36 mm sensor width, fit 'AUTO'
+    half_h = math.atan(math.tan(half_w) / aspect)
+    # extent seen across the view (court y) and along it (court x, foreshortened by the tilt)
+    across = (hi[1] - lo[1]) / 2
+    along = (hi[0] - lo[0]) / 2 * math.sin(math.atan2(view[2], math.hypot(view[0], view[1])))
+    dist = margin * max(across / math.tan(half_w), (along + 1.2) / math.tan(half_h), 6.0)
+    cam = bpy.data.objects.get(PLAY_CAMERA)
+    if cam is None:
+        data = bpy.data.cameras.new(PLAY_CAMERA)
+        cam = bpy.data.objects.new(PLAY_CAMERA, data)
+        scene.collection.objects.link(cam)
+    cam.data.lens = lens
+    cam.data.clip_end = 300.0
+    cam.location = Vector((centre + view * dist).tolist())
+    cam.rotation_euler = (Vector(centre.tolist()) - cam.location).to_track_quat('-Z', 'Y').to_euler()
+    scene.camera = cam
     return cam
 
 

@@ -29,6 +29,8 @@ import logging
 import os
 import queue
 import re
+import shutil
+import tempfile
 import threading
 import time
 import uuid
@@ -74,6 +76,7 @@ class TrainInputs:
     epochs: int = 12
     seed: int = 0
     code_size: int = 2
+    work_dir: Path | None = None      # scratch folder of generated sources, removed at the end
 
 
 @dataclass
@@ -202,6 +205,11 @@ class TrainingJob:
             if path.exists():
                 path.unlink()
 
+    def cleanup(self) -> None:
+        """Remove the generated sources (after the worker has ended)."""
+        if self.inputs.work_dir is not None:
+            shutil.rmtree(self.inputs.work_dir, ignore_errors=True)
+
 
 # ====================================================================== engine side, main thread
 @dataclass
@@ -272,7 +280,12 @@ def _on_active_change(props, context) -> None:
     if not 0 <= props.active_index < len(props.proposals) or props.bulk_update:
         return
     item = props.proposals[props.active_index]
-    scene.frame_current = props.take_frame_start + item.start
+    first = props.take_frame_start + item.start
+    if props.loop_active:            # playback loops over the selected clip while reviewing
+        scene.use_preview_range = True
+        scene.frame_preview_start = first
+        scene.frame_preview_end = props.take_frame_start + item.end
+    scene.frame_current = first
     for marker in scene.timeline_markers:
         marker.select = marker.name == item.marker and marker.frame == marker_frame(props, item)
 
@@ -336,6 +349,9 @@ class MG_EmbeddingProps(bpy.types.PropertyGroup):
     proposals: CollectionProperty(type=MG_ProposedClip)
     active_index: IntProperty(name="Clip", default=0, update=_on_active_change)
     bulk_update: BoolProperty(default=False, options={'SKIP_SAVE'})
+    loop_active: BoolProperty(name="Loop clip", default=True,
+                              description="Selecting a clip sets the preview range to it, so "
+                                          "playback loops over the clip")
 
 
 def settings_of(scene) -> MG_EmbeddingProps:
@@ -593,48 +609,68 @@ def add_accepted(scene, progress=None) -> tuple[int, int, "library_store.ImportR
     in_library = {c.name for c in lib_props.clips}
     for item, row in zip(todo, wanted):
         cid = clip_id(row[0], row[1], row[2], row[3])
-        item.added_clip = cid if cid in in_library else cid + " (?)"
+        if cid not in in_library:
+            log.warning("clip %s was not found in the library after the import", cid)
+        item.added_clip = cid
     return len(todo), len(new_rows), report
 
 
-def training_sources(scene, folder: str = "") -> list[Path]:
-    """Folders to train on: ``folder``, else the folders of the library's sources (SNU roots
-    for files inside ``motion/``), without duplicates."""
+def _write_snu_layout(segments, folder: Path) -> Path | None:
+    """Labelled spans of arbitrary BVH files as an SNU-layout folder the corpus reads:
+    ``motion/`` links to the files, ``annotation/labels.lab`` with one block per span."""
+    names: dict[Path, str] = {}
+    blocks: list[str] = []
+    for seg in segments:
+        bvh = Path(seg.file).resolve()
+        if bvh not in names:
+            name = bvh.name if bvh.name not in names.values() else f"{len(names)}_{bvh.name}"
+            names[bvh] = name
+        end = -1 if seg.end is None else seg.end
+        event = -1 if seg.event_frame is None else seg.event_frame
+        blocks.append("{\n" + "".join(f"\t{k}:{v}\n" for k, v in (
+            ("file", names[bvh]), ("startFrame", seg.start), ("endFrame", end),
+            ("type", seg.label), ("interactionFrame", event))) + "},")
+    if not blocks:
+        return None
+    (folder / "motion").mkdir(parents=True, exist_ok=True)
+    (folder / "annotation").mkdir(exist_ok=True)
+    for bvh, name in names.items():
+        (folder / "motion" / name).symlink_to(bvh)
+    (folder / "annotation" / "labels.lab").write_text("\n".join(blocks) + "\n", encoding="utf-8")
+    return folder
+
+
+def training_sources(scene, folder: str = "", work_dir: Path | None = None) -> list[Path]:
+    """Folders to train on: ``folder``; else the library's sources: SNU-layout folders as
+    they are, and every other labelled source (CSV rows, ``<label>_*.bvh`` files, the clips
+    added from discovery) rewritten under ``work_dir`` as one SNU-layout folder, so their
+    labels train the heads too. Spans in takes of an SNU source (human labels) are not
+    repeated."""
     if folder:
         path = Path(bpy.path.abspath(folder))
         if not path.is_dir():
             raise LibraryError("not a folder", where=str(path),
                                hint="choose a folder of BVH files (SNU layout or plain)")
         return [path]
-    from ..motion_grammar_addon.library.labels import read_labels_csv
-
-    def root_of(bvh: Path) -> Path:
-        parent = bvh.parent
-        if parent.name == "motion" and (parent.parent / "annotation").is_dir():
-            return parent.parent
-        return parent
-
-    found: list[Path] = []
-    for src in library_store.props(scene).sources:
-        path = Path(_absolute(src.path))
-        if src.kind == 'FOLDER':
-            candidates = [path]
-        elif src.kind == 'FILE':
-            candidates = [root_of(path)]
-        else:
-            try:
-                candidates = [root_of(Path(s.file)) for s in read_labels_csv(path)]
-            except MotionGrammarError:
-                log.warning("labels CSV %s unreadable; not used for training", path)
-                candidates = []
-        for c in candidates:
-            if c.is_dir() and c not in found:
-                found.append(c)
-    if not found:
+    lib_props = library_store.props(scene)
+    if not len(lib_props.sources) or work_dir is None:
         raise LibraryError("the library has no source takes to train on",
                            where=f"scene {scene.name!r}",
                            hint="import a folder in the Library panel, or choose a folder to "
                                 "train on in the Embedding panel")
+    from ..motion_grammar_addon.library.labels import read_labels_csv
+
+    # TODO(E): a public library_store function for "sources as (SNU folders, one CSV)"
+    snu_folders, csv_path = library_store._combined_csv(lib_props.sources, work_dir)
+    found = [Path(f).resolve() for f in snu_folders]
+    found = list(dict.fromkeys(found))
+    if csv_path is not None:
+        covered = {(f / "motion").resolve() for f in found}
+        segments = [seg for seg in read_labels_csv(csv_path)
+                    if Path(seg.file).resolve().parent not in covered]
+        extra = _write_snu_layout(segments, work_dir / "labelled")
+        if extra is not None:
+            found.append(extra)
     return found
 
 
@@ -648,12 +684,27 @@ def _redraw(context) -> None:
         area.tag_redraw()
 
 
+def show_progress(props, job: TrainingJob) -> str:
+    """Copy the job's latest progress into the panel's properties (main thread); returns the
+    status-bar line (stage, epoch, loss, elapsed)."""
+    p = job.progress
+    props.stage, props.epoch, props.epochs_of_stage = p.stage, p.epoch, p.epochs
+    props.loss = p.loss if p.loss is not None else 0.0
+    props.fraction, props.elapsed = p.fraction, p.elapsed
+    text = f"Embedding: {p.stage or 'starting'}"
+    if p.epochs:
+        text += f", epoch {p.epoch}/{p.epochs}"
+    if p.loss is not None:
+        text += f", loss {p.loss:.4f}"
+    return text + f", {p.elapsed:.0f} s"
+
+
 class MOTIONGRAMMAR_OT_train_embedding(bpy.types.Operator):
     """Train the motion embedding on the library's source takes (or a folder), in the background"""
 
     bl_idname = "motion_grammar.train_embedding"
     bl_label = "Train Embedding"
-    bl_options = {'REGISTER'}
+    bl_options = {'REGISTER', 'UNDO'}     # one undo step that records the new model path
 
     @classmethod
     def poll(cls, context):
@@ -667,10 +718,13 @@ class MOTIONGRAMMAR_OT_train_embedding(bpy.types.Operator):
     def _start(self, context) -> TrainingJob | None:
         from ..motion_grammar_addon.embedding.torch_support import import_torch
         props = settings(context)
+        work_dir = None if props.train_folder else Path(tempfile.mkdtemp(prefix="mg_train_"))
         try:
             import_torch(threads=1)          # main thread: a missing torch is reported now
-            sources = training_sources(context.scene, props.train_folder)
+            sources = training_sources(context.scene, props.train_folder, work_dir)
         except MotionGrammarError as exc:
+            if work_dir is not None:
+                shutil.rmtree(work_dir, ignore_errors=True)
             _report_error(self, exc)
             props.status = f"Failed: {exc}"
             return None
@@ -681,6 +735,8 @@ class MOTIONGRAMMAR_OT_train_embedding(bpy.types.Operator):
         try:
             out.parent.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
+            if work_dir is not None:
+                shutil.rmtree(work_dir, ignore_errors=True)
             self.report({'ERROR'}, f"{out.parent}: cannot create the folder ({exc.strerror})")
             return None
         props.cancel_requested = False
@@ -690,24 +746,13 @@ class MOTIONGRAMMAR_OT_train_embedding(bpy.types.Operator):
         props.status = f"Training on {len(sources)} folder(s)"
         log.info("training embedding on %s -> %s", [str(s) for s in sources], out)
         return TrainingJob(TrainInputs(sources, out, props.epochs, props.seed,
-                                       props.code_size)).start()
-
-    def _show(self, context, job: TrainingJob) -> str:
-        props, p = settings(context), job.progress
-        props.stage, props.epoch, props.epochs_of_stage = p.stage, p.epoch, p.epochs
-        props.loss = p.loss if p.loss is not None else 0.0
-        props.fraction, props.elapsed = p.fraction, p.elapsed
-        text = f"Embedding: {p.stage or 'starting'}"
-        if p.epochs:
-            text += f", epoch {p.epoch}/{p.epochs}"
-        if p.loss is not None:
-            text += f", loss {p.loss:.4f}"
-        return text + f", {p.elapsed:.0f} s"
+                                       props.code_size, work_dir)).start()
 
     def _finish(self, context, job: TrainingJob) -> set[str]:
         props = settings(context)
         props.running = False
-        self._show(context, job)
+        job.cleanup()
+        show_progress(settings(context), job)
         self._status(context, None)
         if job.state != "done":
             job.discard()
@@ -759,7 +804,7 @@ class MOTIONGRAMMAR_OT_train_embedding(bpy.types.Operator):
         if event.type != 'TIMER':
             return {'PASS_THROUGH'}
         state = job.poll()
-        text = self._show(context, job)
+        text = show_progress(settings(context), job)
         wm = context.window_manager
         wm.progress_update(job.progress.fraction)
         if state == "running":
@@ -776,6 +821,7 @@ class MOTIONGRAMMAR_OT_train_embedding(bpy.types.Operator):
             job.cancel()
             job.wait()
             job.discard()
+            job.cleanup()
         wm = context.window_manager
         if getattr(self, "_timer", None) is not None:
             wm.event_timer_remove(self._timer)
@@ -799,7 +845,7 @@ class MOTIONGRAMMAR_OT_cancel_embedding(bpy.types.Operator):
 
 
 class MOTIONGRAMMAR_OT_discover_clips(bpy.types.Operator, ImportHelper):
-    """Propose labelled clips in a long take (the active take armature or a BVH file) with the embedding"""
+    """Propose labelled clips in a long take (the active take or a BVH file) with the embedding"""
 
     bl_idname = "motion_grammar.discover_clips"
     bl_label = "Discover Clips"
@@ -807,6 +853,9 @@ class MOTIONGRAMMAR_OT_discover_clips(bpy.types.Operator, ImportHelper):
 
     filename_ext = ".bvh"
     filter_glob: StringProperty(default="*.bvh", options={'HIDDEN'})
+    # not remembered: "Discover in Active Take" must not reuse the last browsed file
+    filepath: StringProperty(name="File Path", subtype='FILE_PATH',
+                             options={'HIDDEN', 'SKIP_SAVE', 'SKIP_PRESET'})
     use_active: BoolProperty(name="Active take", default=True,
                              description="Use the active armature's take when it has one")
 
@@ -861,7 +910,8 @@ class MOTIONGRAMMAR_OT_review_clips(bpy.types.Operator):
     bl_options = {'REGISTER', 'UNDO'}
 
     action: EnumProperty(items=[
-        ('ACCEPT_CONFIDENT', "Accept Confident", "Accept pending clips at least the threshold sure"),
+        ('ACCEPT_CONFIDENT', "Accept Confident",
+         "Accept pending clips at least the threshold sure"),
         ('REJECT_PENDING', "Reject Pending", "Reject every clip not reviewed yet"),
         ('RESET', "Reset", "Back to pending (except clips already added)")])
 

@@ -137,9 +137,8 @@ class Places:
 
 
 def _court_landmark(key: str) -> bool:
-    # TODO(lead): staging has no public landmark lookup; ``_landmarks`` is private.
-    from ..motion_grammar_addon.text.staging import _landmarks
-    marks = _landmarks(1.0)
+    from ..motion_grammar_addon.text.staging import landmarks
+    marks = landmarks(1.0)
     return key in marks or key.split()[-1] in marks
 
 
@@ -308,12 +307,13 @@ def _library(context):
     return synthesis_ops._library(context, synthesis_ops.settings(context))
 
 
-def _report_error(op, props, exc: BaseException) -> None:
+def _report_error(report, props, exc: BaseException) -> None:
+    """``report`` is an operator's ``report`` (or any callable(types, message))."""
     problems = getattr(exc, "problems", None) or []
     hint = getattr(exc, "hint", None)
-    op.report({'ERROR'}, str(exc))
+    report({'ERROR'}, str(exc))
     for p in problems:
-        op.report({'ERROR'}, str(p))
+        report({'ERROR'}, str(p))
     if isinstance(exc, MissingDependencyError):
         props.missing_hint = f"{exc.message}: {hint}"
     props.status = f"Failed: {exc}"
@@ -360,6 +360,45 @@ def apply_outcome(context, outcome: ScriptOutcome, inputs: ScriptInputs) -> str:
             + (f", {n_problems} problem(s)" if n_problems else ""))
 
 
+def sync_progress(props, job: ScriptJob) -> None:
+    """Copy the job's latest progress into the panel's properties (main thread)."""
+    p = job.progress
+    props.iteration = p.iteration
+    props.elapsed = p.elapsed
+    if p.best_neg_log_p is not None:
+        props.best_neg_log_p = p.best_neg_log_p
+    if "stage" in p.extra:
+        props.stage = str(p.extra["stage"])
+
+
+def finish_job(context, job: ScriptJob, report) -> set[str]:
+    """The end of a run, shared by the modal and the background road (main thread): a
+    cancelled or failed job changes nothing but the panel's status; a finished one is applied.
+    ``report(types, message)`` is the operator's report."""
+    props = settings(context)
+    props.running = False
+    sync_progress(props, job)
+    if job.state == "cancelled" or (job.state == "failed" and job.cancel_token.cancelled):
+        props.status = "Cancelled: the scene was not changed"
+        report({'WARNING'}, props.status)
+        return {'CANCELLED'}
+    if job.state == "failed":
+        _report_error(report, props, job.error)
+        if not isinstance(job.error, MotionGrammarError):
+            log.error("script animation failed", exc_info=job.error)
+        return {'CANCELLED'}
+    try:
+        summary = apply_outcome(context, job.result, job.inputs)
+    except MotionGrammarError as exc:
+        _report_error(report, props, exc)
+        return {'CANCELLED'}
+    props.status = summary
+    report({'INFO'}, summary)
+    for problem in job.result.result.problems:   # still animated; the user should know
+        report({'WARNING'}, str(problem))
+    return {'FINISHED'}
+
+
 # ----------------------------------------------------------------------------- operators
 class MOTIONGRAMMAR_OT_script_new(bpy.types.Operator):
     """Make a new Text datablock with an example script and pick it"""
@@ -379,6 +418,26 @@ class MOTIONGRAMMAR_OT_script_new(bpy.types.Operator):
         settings(context).text = text
         settings(context).report_json = ""
         self.report({'INFO'}, f"new script '{text.name}': edit it in a Text Editor")
+        return {'FINISHED'}
+
+
+class MOTIONGRAMMAR_OT_script_paste(bpy.types.Operator):
+    """Make a new Text datablock from the clipboard and pick it"""
+
+    bl_idname = "motion_grammar.script_paste"
+    bl_label = "Paste script"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    def execute(self, context):
+        body = context.window_manager.clipboard
+        if not body.strip():
+            self.report({'ERROR'}, "Script panel: the clipboard holds no text (copy the "
+                        "script first, or type it in a Text Editor)")
+            return {'CANCELLED'}
+        text = bpy.data.texts.new("Script")
+        text.from_string(body)
+        settings(context).text = text
+        self.report({'INFO'}, f"pasted the clipboard into '{text.name}'")
         return {'FINISHED'}
 
 
@@ -404,12 +463,13 @@ class MOTIONGRAMMAR_OT_script_parse(bpy.types.Operator):
                 raise missing
             parsed = extract_script(body)
         except MotionGrammarError as exc:
-            _report_error(self, props, exc)
+            _report_error(self.report, props, exc)
             return {'CANCELLED'}
         places = resolve_places(parsed.objects, scene_objects(context.scene),
                                 [c.name for c in parsed.characters])
         report = script_report(parsed, places, text_name=props.text.name, body=body)
         props.report_json = json.dumps(report)
+        props.missing_hint = ""
         props.status = (f"{len(parsed.characters)} character(s), "
                         f"{sum(len(c.actions) for c in parsed.characters)} action(s), "
                         f"{len(report['problems'])} problem(s)")
@@ -440,7 +500,7 @@ class MOTIONGRAMMAR_OT_script_animate(bpy.types.Operator):
         try:
             inputs = script_inputs(context)
         except MotionGrammarError as exc:
-            _report_error(self, props, exc)
+            _report_error(self.report, props, exc)
             return None
         props.cancel_requested = False
         props.iteration, props.elapsed, props.best_neg_log_p = 0, 0.0, 0.0
@@ -450,40 +510,9 @@ class MOTIONGRAMMAR_OT_script_animate(bpy.types.Operator):
         props.running = True
         return job
 
-    def _sync_progress(self, props, job: ScriptJob) -> None:
-        p = job.progress
-        props.iteration = p.iteration
-        props.elapsed = p.elapsed
-        if p.best_neg_log_p is not None:
-            props.best_neg_log_p = p.best_neg_log_p
-        if "stage" in p.extra:
-            props.stage = str(p.extra["stage"])
-
     def _finish(self, context, job: ScriptJob) -> set[str]:
-        props = settings(context)
-        props.running = False
-        self._sync_progress(props, job)
         self._set_status(context, None)
-        cancelled = job.cancel_token.cancelled
-        if job.state == "cancelled" or (job.state == "failed" and cancelled):
-            props.status = "Cancelled: the scene was not changed"
-            self.report({'WARNING'}, props.status)
-            return {'CANCELLED'}
-        if job.state == "failed":
-            _report_error(self, props, job.error)
-            if not isinstance(job.error, MotionGrammarError):
-                log.error("script animation failed", exc_info=job.error)
-            return {'CANCELLED'}
-        try:
-            summary = apply_outcome(context, job.result, job.inputs)
-        except MotionGrammarError as exc:
-            _report_error(self, props, exc)
-            return {'CANCELLED'}
-        props.status = summary
-        self.report({'INFO'}, summary)
-        for problem in job.result.result.problems:   # still animated; the user should know
-            self.report({'WARNING'}, str(problem))
-        return {'FINISHED'}
+        return finish_job(context, job, self.report)
 
     # background mode, scripts and Python calls: run and wait
     def execute(self, context):
@@ -515,7 +544,7 @@ class MOTIONGRAMMAR_OT_script_animate(bpy.types.Operator):
         if event.type != 'TIMER' and not job.cancel_token.cancelled:
             return {'PASS_THROUGH'}
         state = job.poll()
-        self._sync_progress(props, job)
+        sync_progress(props, job)
         if state == "running":
             self._set_status(context, f"Motion Grammar: {props.stage}, iteration "
                                       f"{props.iteration}, {props.elapsed:.1f} s (Esc to cancel)")
@@ -539,8 +568,9 @@ class MOTIONGRAMMAR_OT_script_cancel(bpy.types.Operator):
         return {'FINISHED'}
 
 
-classes = (MOTIONGRAMMAR_PG_script, MOTIONGRAMMAR_OT_script_new, MOTIONGRAMMAR_OT_script_parse,
-           MOTIONGRAMMAR_OT_script_animate, MOTIONGRAMMAR_OT_script_cancel)
+classes = (MOTIONGRAMMAR_PG_script, MOTIONGRAMMAR_OT_script_new, MOTIONGRAMMAR_OT_script_paste,
+           MOTIONGRAMMAR_OT_script_parse, MOTIONGRAMMAR_OT_script_animate,
+           MOTIONGRAMMAR_OT_script_cancel)
 
 
 def register() -> None:

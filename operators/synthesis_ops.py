@@ -18,7 +18,7 @@ from pathlib import Path
 
 import bpy
 
-from ..blender_io import nla, play as play_mod
+from ..blender_io import nla, play as play_mod, render
 from ..blender_io.synthesis_job import JobInputs, SynthesisJob
 from ..motion_grammar_addon.errors import MotionGrammarError
 
@@ -107,6 +107,9 @@ def apply_result(context, job: SynthesisJob) -> str:
     motions = player_motions(plan, job.inputs.library)   # engine-side checks before any bpy write
     play_mod.ensure_court(context.scene)
     nla.apply_plan(plan, job.inputs.library, scene=context.scene, motions=motions)
+    cam = context.scene.camera
+    if cam is None or cam.name == render.PLAY_CAMERA or cam.get("mg_court_part"):
+        render.frame_play(context.scene, plan)      # never take over the animator's own camera
     props = settings(context)
     props.last_feasible = bool(result.feasible)
     props.last_violations = len(result.violations)

@@ -147,6 +147,7 @@ class MOTIONGRAMMAR_PT_embedding_discover(bpy.types.Panel):
         layout.label(text=bpy.path.basename(props.take_file), icon='ARMATURE_DATA')
         layout.template_list("MOTIONGRAMMAR_UL_proposals", "", props, "proposals",
                              props, "active_index", rows=6)
+        layout.prop(props, "loop_active")
         row = layout.row(align=True)
         op = row.operator("motion_grammar.review_clips", text="Accept Confident",
                           icon='CHECKMARK')

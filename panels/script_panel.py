@@ -75,10 +75,13 @@ def status_lines(props) -> list[str]:
     return [props.status] if props.status else []
 
 
-def dependency_lines() -> list[str]:
-    """What to install when spaCy/gensim are missing (empty when everything is there)."""
+def dependency_lines(props=None) -> list[str]:
+    """What to install when spaCy/gensim are missing (empty when everything is there); also
+    a missing package the engine itself ran into (``props.missing_hint``)."""
     err = script_ops.dependency_error(script_ops.ANIMATE_NEEDS)
-    return [] if err is None else [err.message, err.hint]
+    if err is not None:
+        return [err.message, err.hint]
+    return [props.missing_hint] if props is not None and props.missing_hint else []
 
 
 def _wrapped(layout, lines: list[str], icon: str = 'NONE') -> None:
@@ -99,7 +102,8 @@ class MOTIONGRAMMAR_PT_script(bpy.types.Panel):
         row = layout.row(align=True)
         row.prop(props, "text", text="")
         row.operator("motion_grammar.script_new", icon='FILE_NEW', text="New script")
-        deps = dependency_lines()
+        row.operator("motion_grammar.script_paste", icon='PASTEDOWN', text="")
+        deps = dependency_lines(props)
         if deps:
             box = layout.box()
             _wrapped(box, deps, icon='ERROR')

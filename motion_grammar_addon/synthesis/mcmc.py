@@ -335,7 +335,10 @@ class Chain:
         toks = st.tokens
         n = len(toks)
         blame = scene.blame[i] + EPS_BLAME
-        insert = rng.random() < 0.5
+        u = rng.random()
+        if u < 1.0 / 3.0:
+            return self._retype_step(scene, i, p_sel, rep)
+        insert = u < 2.0 / 3.0
         log_rep = math.log(len(rep))
 
         def ins_weights(b: np.ndarray, length: int) -> np.ndarray:
@@ -389,6 +392,60 @@ class Chain:
         else:        # reverse: insert t at pos of the new string
             w2 = ins_weights(b2, len(tokens))
             rev = math.log(p2[i]) + math.log(w2[pos] / w2.sum()) - log_rep + q_back
+        log_a = -(scene.energy - e_old) / self.temperature + rev - fwd
+        if log_a >= 0 or rng.random() < math.exp(log_a):
+            self.stats.qs_accepted += 1
+            self._track_best(scene)
+            return True
+        scene.undo(record)
+        return False
+
+    def _retype_step(self, scene: SceneEval, i: int, p_sel: np.ndarray, rep: list) -> bool:
+        """Replace one list token by another list terminal (walk <-> run, pivot_left <->
+        pivot_right, guard <-> run...). Position ∝ error, terminal uniform over the others,
+        the new clip from Q_I's guided distribution; its own reverse, exact ratio."""
+        from ..grammar.pattern import g_user
+        ctx, rng, feats = self.ctx, self.rng, self.ctx.features
+        spec = ctx.problem.players[i]
+        st = scene.players[i]
+        toks = st.tokens
+        if len(rep) < 2:
+            return False
+        blame = scene.blame[i] + EPS_BLAME
+        cand = [k for k, t in enumerate(toks) if t in rep]
+        if not cand:
+            return False
+        w = blame[cand]
+        pos = cand[sample_index(rng, w / w.sum())]
+        old_t = toks[pos]
+        others = [t for t in rep if t != old_t]
+        new_t = others[sample_index(rng, np.full(len(others), 1.0 / len(others)))]
+        tokens = toks[:pos] + (new_t,) + toks[pos + 1:]
+        g = g_user(spec.pattern, tokens) if spec.pattern is not None else 0
+        if g != 0 or not self.grammar.recognises(list(tokens), spec.start_symbol):
+            return False
+        tree = self.grammar.parse(list(tokens), spec.start_symbol)
+        clips = st.clips.copy()
+        clips[pos] = feats.table(new_t).index[0]
+        prov = make_player_state(spec, feats, tree, tokens, clips, 0, ctx.problem)
+        tmp = list(scene.players)
+        tmp[i] = prov
+        ctx_place, frame = prov.inst.context(pos), int(prov.inst.start[pos])
+        probs_new = clip_distribution(ctx, tmp, i, pos, new_t, ctx_place, frame)
+        r = sample_index(rng, probs_new)
+        clips[pos] = feats.table(new_t).index[r]
+        probs_old = clip_distribution(ctx, scene.players, i, pos, old_t, st.inst.context(pos),
+                                      int(st.inst.start[pos]))
+        q_back = math.log(probs_old[int(feats.position_in_table[st.clips[pos]])])
+        fwd = math.log(p_sel[i]) + math.log(blame[pos] / w.sum()) + math.log(probs_new[r])
+        new_state = make_player_state(spec, feats, tree, tokens, clips, 0, ctx.problem)
+        self.stats.qs_proposed += 1
+        e_old = scene.energy
+        record = scene.apply(i, new_state)
+        p2, _ = selection_probs(scene.blame, EPS_BLAME)
+        b2 = scene.blame[i] + EPS_BLAME
+        back = [k for k, t in enumerate(tokens) if t in rep]
+        rev = math.log(p2[i]) + math.log(b2[pos] / b2[back].sum()) + q_back
         log_a = -(scene.energy - e_old) / self.temperature + rev - fwd
         if log_a >= 0 or rng.random() < math.exp(log_a):
             self.stats.qs_accepted += 1

@@ -94,6 +94,9 @@ class SegmentFactor:
             return Term(0.0)
         a, b = st.segment_frames(self.segment)
         lo, hi = st.segment_tokens(self.segment)
+        if (self.segment < len(spec.anchors) and spec.anchors[self.segment].kind == "feint"):
+            # a feint happens along its path: the path must be done when the feint clip ends
+            b = int(st.inst.start[st.anchor_tok[self.segment] + 1]) - 1
         w, tol, rep = ctx.weights, ctx.tol, _Reporter(report)
         frames = np.arange(a, b + 1, 3)
         pos = st.inst.pose_at(frames)[:, :2]
@@ -324,19 +327,12 @@ class ScreenFactor:
         return Term(e, blame, rep.count, rep.table)
 
 
-_CODES: dict[tuple[str, ...], np.ndarray] = {}
+_DEFENSE_CODE = {"guard": 0, "run": 1, "walk": 1, "block": 1}
 
 
 def _defense_codes(tokens: tuple[str, ...]) -> np.ndarray:
-    """0 guard, 1 run/walk/block (line rule), 2 other; memoised per action string."""
-    out = _CODES.get(tokens)
-    if out is None:
-        if len(_CODES) > 4096:
-            _CODES.clear()
-        out = np.array([{"guard": 0, "run": 1, "walk": 1, "block": 1}.get(t, 2) for t in tokens],
-                       dtype=np.int64)
-        _CODES[tokens] = out
-    return out
+    """0 guard, 1 run/walk/block (line rule), 2 other."""
+    return np.array([_DEFENSE_CODE.get(t, 2) for t in tokens], dtype=np.int64)
 
 
 @dataclass

@@ -49,18 +49,9 @@ class SynthesisResult:
                 "seconds": round(self.seconds, 3), "neg_log_p": round(self.neg_log_p, 4)}
 
 
-_FEATURE_CACHE: "dict[int, tuple[object, LibraryFeatures]]" = {}
-
-
 def library_features(library) -> LibraryFeatures:
-    """Features of a library object, computed once per object (keyed by identity)."""
-    hit = _FEATURE_CACHE.get(id(library))
-    if hit is not None and hit[0] is library:
-        return hit[1]
-    feats = LibraryFeatures(library)
-    _FEATURE_CACHE.clear()
-    _FEATURE_CACHE[id(library)] = (library, feats)
-    return feats
+    """Per-terminal feature arrays of a library (about 30 ms for the SNU library)."""
+    return LibraryFeatures(library)
 
 
 def _cpu() -> float:

@@ -77,6 +77,11 @@ def steer_plan(spec, problem, tokens, anchor_tok) -> SteerPlan:
                     kinds[k], targets[k] = AIM_EVENT, (float(pt[0]), float(pt[1]))
             elif a.kind == "shot":
                 kinds[k], targets[k] = AIM_EVENT, (0.0, 0.0)
+            elif a.kind == "feint" and spec.segments[j].path is not None:
+                seg = spec.segments[j]
+                kinds[k] = FOLLOW
+                targets[k] = ([(float(x), float(y)) for x, y in seg.path],
+                              [float(c) for c in seg.cum])
             continue
         if j < na and anchor_tok[j] < 0:
             continue

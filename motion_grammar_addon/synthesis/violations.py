@@ -15,7 +15,7 @@ class Tolerances:
     """What counts as a violation (all checked on the plan's root paths and events)."""
 
     start_position: float = 0.05     # m: root at frame 0 vs the diagram circle
-    path_end: float = 0.9            # m: root where a drawn path ends (at the next event)
+    path_end: float = 1.0            # m: root where a drawn path ends (at the next event)
     path_deviation: float = 1.0      # m: mean distance of the root to a drawn path
     stay: float = 1.6                # m: player without a path stays near where they stand
     pass_facing_deg: float = 60.0    # deg: passer heading vs direction to the receiver

@@ -17,7 +17,7 @@ import logging
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Callable, Mapping
+from typing import Callable, Iterable, Mapping
 
 import numpy as np
 
@@ -53,12 +53,13 @@ def animate_script(text: str, library, *, grammar="basketball",
                    time_limit: float = 5.0, relabel_jumps: int = 2,
                    mapper: VerbMapper | None = None, init: dict | None = None,
                    progress: Callable[[dict], None] | None = None, cancel=None,
-                   name: str = "Script") -> ScriptResult:
+                   name: str = "Script", known_characters: Iterable[str] = ()) -> ScriptResult:
     """Plan for ``text`` (see the module docstring). ``init`` is an earlier plan of the same
-    script (incremental update after an edit)."""
+    script (incremental update after an edit); ``known_characters`` always count as
+    characters (those already in the scene)."""
     from ..synthesis import synthesize
     started = time.perf_counter()
-    parsed = extract_script(text)
+    parsed = extract_script(text, known_characters=known_characters)
     if not any(c.actions for c in parsed.characters):
         raise TextError("the script has no action a character can perform",
                         hint="; ".join(str(p) for p in parsed.problems) or

@@ -53,7 +53,7 @@ FEINT_LENGTH = 1.5
 OFFENSE_SPOTS = [(0.0, 7.8), (4.6, 5.2), (-4.6, 5.2), (5.8, 0.6), (-5.8, 0.6), (2.0, 9.5)]
 
 
-def _landmarks(side: float) -> dict[str, tuple[float, float]]:
+def landmarks(side: float) -> dict[str, tuple[float, float]]:
     """Court places by name; ``side`` (+1 or -1) picks the near corner, wing or elbow."""
     ft = court.FREE_THROW_LINE_Y
     return {
@@ -120,7 +120,7 @@ class _Stage:
             point = None
         if point is None:
             side = 1.0 if near[0] >= 0 else -1.0
-            marks = _landmarks(side)
+            marks = landmarks(side)
             head = key.split()[-1]
             point = marks.get(key) or marks.get(head)
             if point is None:

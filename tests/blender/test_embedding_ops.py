@@ -36,6 +36,12 @@ HAS_TORCH = _has_torch()
 needs_torch = pytest.mark.skipif(not HAS_TORCH, reason="torch is not installed in this venv")
 
 
+@pytest.fixture(autouse=True)
+def _extension_enabled(addon):
+    """Every test here needs the extension (Scene.mg_embedding, the operators)."""
+    yield
+
+
 def _emb():
     return bpy.context.scene.mg_embedding
 
@@ -118,9 +124,32 @@ def test_discover_shows_the_engines_clips_as_markers_and_list(snu_take, engine_p
     assert bpy.ops.motion_grammar.discover_clips('EXEC_DEFAULT', use_active=True) == {'FINISHED'}
     assert len(bpy.data.objects) == objects
     assert _markers() == expected
+    # another take browsed later does not stick: the active take is the one discovered
+    other = snu_take.with_name("s_003_2_1.bvh")
+    assert bpy.ops.motion_grammar.discover_clips(filepath=str(other)) == {'FINISHED'}
+    assert props.take_file == str(other) and props.take_object != take
+    bpy.context.view_layer.objects.active = take
+    assert bpy.ops.motion_grammar.discover_clips('INVOKE_DEFAULT') == {'FINISHED'}
+    assert props.take_file == str(snu_take) and props.take_object == take
+    assert _markers() == expected
     # selecting a clip in the list jumps to it
     props.active_index = 3
-    assert bpy.context.scene.frame_current == 1 + engine_proposals[3]["start"]
+    scene = bpy.context.scene
+    assert scene.frame_current == 1 + engine_proposals[3]["start"]
+    assert scene.use_preview_range and (scene.frame_preview_start, scene.frame_preview_end) \
+        == (1 + engine_proposals[3]["start"], 1 + engine_proposals[3]["end"])
+    assert [m.frame for m in scene.timeline_markers if m.select] == [scene.frame_current]
+
+
+@needs_torch
+def test_undo_of_discover(snu_take, ops):
+    bpy.ops.ed.undo_push(message="before discover")
+    assert bpy.ops.motion_grammar.discover_clips('EXEC_DEFAULT', True,
+                                                 filepath=str(snu_take)) == {'FINISHED'}
+    assert len(_emb().proposals) and len(bpy.context.scene.timeline_markers)
+    bpy.ops.ed.undo()
+    assert not len(_emb().proposals) and not len(bpy.context.scene.timeline_markers)
+    assert ops.find_take(bpy.context.scene, snu_take) is None
 
 
 @needs_torch
@@ -157,7 +186,8 @@ def test_review_and_add_accepted_to_library(snu_take, engine_proposals, ops, mg,
     for item in items:
         if item not in (keep, relabel):
             item.state = 'REJECTED'
-    wanted = sorted([(keep.start, keep.end, keep.proposed), (relabel.start, relabel.end, new_label)])
+    wanted = sorted([(keep.start, keep.end, keep.proposed),
+                     (relabel.start, relabel.end, new_label)])
     # the take armature plays the file: timeline frame 1 + f is BVH frame f (engine FK, 1 mm)
     motion_pkg = mg("motion_grammar_addon.motion")
     court = mg("motion_grammar_addon.motion.units").to_court_frame(
@@ -184,6 +214,9 @@ def test_review_and_add_accepted_to_library(snu_take, engine_proposals, ops, mg,
         rows = list(csv.DictReader(handle))
     assert sorted((int(r["start"]), int(r["end"]), r["label"]) for r in rows) == wanted
     assert [s.kind for s in lib.sources] == ['CSV']
+    # the engine library the synthesis reads holds the same clips
+    engine_lib = mg("blender_io.library_store").engine_library(bpy.context.scene)
+    assert sorted((c.start, c.end, c.terminal) for c in engine_lib.clips) == wanted
     assert all(i.added_clip for i in (keep, relabel))
 
     # a second press adds nothing
@@ -279,10 +312,29 @@ def tiny_snu(tmp_path, shared_mocap) -> Path:
 
 @needs_torch
 def test_train_in_background_on_the_library_sources(tiny_snu, snu_take, tmp_path, mg, ops):
+    """The library: a tiny SNU folder (.lab labels) + two clips accepted from discovery on
+    another take; training reads both, the discovered clips as labelled spans."""
     bpy.ops.wm.save_as_mainfile(filepath=str(tmp_path / "train.blend"))
     assert bpy.ops.motion_grammar.import_bvh(source='FOLDER', directory=str(tiny_snu)) \
         == {'FINISHED'}
-    assert ops.training_sources(bpy.context.scene) == [tiny_snu]
+    assert bpy.ops.motion_grammar.discover_clips(filepath=str(snu_take)) == {'FINISHED'}
+    accepted = list(_emb().proposals)[3:5]
+    for item in accepted:
+        item.state = 'ACCEPTED'
+    assert bpy.ops.motion_grammar.add_discovered_clips() == {'FINISHED'}
+
+    work = tmp_path / "work"
+    work.mkdir()
+    sources = ops.training_sources(bpy.context.scene, "", work)
+    assert sources[0] == tiny_snu.resolve() and len(sources) == 2
+    corpus = mg("motion_grammar_addon.embedding.corpus")
+    takes, _terms = corpus.load_corpus(sources)
+    by_name = {t.name: t for t in takes}
+    assert sorted(by_name) == ["s_003_1_1", "s_004_1_1", "s_004_1_2"]
+    assert sorted(by_name["s_003_1_1"].clips) == sorted((i.start, i.end, i.terminal)
+                                                        for i in accepted)
+    labelled = sum(int((t.labels >= 0).sum()) for t in takes)
+
     props = _emb()
     props.epochs = 1
     assert bpy.ops.motion_grammar.train_embedding() == {'FINISHED'}
@@ -290,13 +342,42 @@ def test_train_in_background_on_the_library_sources(tiny_snu, snu_take, tmp_path
     assert model_path == Path(_lib().library_file).with_suffix(".mgemb")
     assert model_path.is_file() and not ops.partial_path(model_path).exists()
     model = mg("motion_grammar_addon.embedding.bundle").load_model(model_path)
-    assert model.info["takes"] == ["s_004_1_1", "s_004_1_2"] and model.info["epochs"] == 1
+    assert model.info["takes"] == ["s_003_1_1", "s_004_1_1", "s_004_1_2"]
+    assert model.info["epochs"] == 1 and model.info["labelled_frames"] == labelled
     assert {"dribble", "pass", "catch"} <= set(model.terminals)
     assert not props.running and "Trained on" in props.status
     # the scene's model is now the one Discover uses
     assert bpy.ops.motion_grammar.discover_clips(filepath=str(snu_take)) == {'FINISHED'}
     assert _emb().discovered_with == str(model_path)
     assert {i.terminal for i in _emb().proposals} <= set(model.terminals)
+
+
+@needs_torch
+def test_live_progress_as_the_modal_timer_shows_it(tiny_snu, tmp_path, ops, mg):
+    """Poll a running job like the modal timer does: the panel's stage, epoch, loss and
+    fraction move forward through every training stage while the worker runs."""
+    panel = mg("panels.embedding_panel")
+    props = _emb()
+    props.running = True
+    out = tmp_path / "live.mgemb"
+    job = ops.TrainingJob(ops.TrainInputs([tiny_snu], out, epochs=2)).start()
+    seen, fractions = set(), []
+    while job.poll(timeout=0.05) == "running":
+        line = ops.show_progress(props, job)
+        assert line.startswith("Embedding: ")
+        if props.epochs_of_stage:
+            seen.add(props.stage)
+            fractions.append(props.fraction)
+            assert props.loss > 0 and 1 <= props.epoch <= props.epochs_of_stage
+            assert any(text.startswith("Epoch ") for text in panel.training_lines(props))
+    assert job.state == "done", job.error
+    ops.show_progress(props, job)
+    assert {"layer 1", "layer 4", "fine-tune", "segmentation", "classification"} <= seen | {
+        props.stage}
+    assert fractions == sorted(fractions) and props.fraction == pytest.approx(1.0)
+    assert not out.exists() and ops.partial_path(out).is_file()   # only commit() publishes
+    assert job.commit() == out and out.is_file()
+    props.running = False
 
 
 @needs_torch

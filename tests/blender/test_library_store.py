@@ -235,3 +235,21 @@ def test_malformed_bvh_is_reported_with_file_and_line(tmp_path, shared_mocap, mg
     assert "walk_broken.bvh:" in message and "truncated" in message.lower()
     assert len(_lib().clips) == 0 and len(_lib().sources) == 0
     assert not [o for o in bpy.data.objects if o.type == 'ARMATURE']
+
+
+def test_saving_keeps_the_library_file_beside_the_blend(prefixed_files, tmp_path, mg):
+    library_store = mg("blender_io.library_store")
+    folder = prefixed_files[0].parent
+    assert bpy.ops.motion_grammar.import_bvh(
+        source='FILES', directory=str(folder), files=[{"name": prefixed_files[0].name}]) == {'FINISHED'}
+    assert Path(_lib().library_file).is_file()            # unsaved scene: the user folder
+    project = tmp_path / "project"
+    project.mkdir()
+    bpy.ops.wm.save_as_mainfile(filepath=str(project / "shot.blend"))
+    assert _lib().library_file == "//shot_library.mglib"
+    assert (project / "shot_library.mglib").is_file()
+    moved = tmp_path / "moved"
+    project.rename(moved)                                  # send the folder elsewhere
+    bpy.ops.wm.open_mainfile(filepath=str(moved / "shot.blend"))
+    engine_lib = library_store.engine_library(bpy.context.scene)
+    assert [c.clip_id for c in engine_lib.clips] == [c.name for c in _lib().clips]

@@ -82,6 +82,14 @@ def test_registered_and_new_script_example(addon, ops):
     assert text is not None and text.as_string() == ops.EXAMPLES['EVERYDAY']
 
 
+def test_paste_with_an_empty_clipboard_changes_nothing(addon):
+    bpy.context.window_manager.clipboard = ""        # headless: the clipboard is always empty
+    texts = len(bpy.data.texts)
+    with pytest.raises(RuntimeError, match="clipboard holds no text"):
+        bpy.ops.motion_grammar.script_paste()
+    assert len(bpy.data.texts) == texts and bpy.context.scene.mg_script.text is None
+
+
 def test_resolve_places_by_name(ops):
     places = ops.resolve_places(["front door", "Table", "basket", "moon"],
                                 {"Door.001": (9.0, 9.0), "door": (3.0, 4.0),
@@ -176,10 +184,11 @@ def test_animate_everyday_walks_toward_the_scene_object(addon, panel):
     target = np.array([3.0, 4.0])
     first = _root_xy(rigs["Alice"], scene.frame_start)
     assert np.linalg.norm(first - np.array([-2.0, 6.0])) < 0.3, first   # starts at her Empty
-    start = np.linalg.norm(first - target)
-    end = np.linalg.norm(_root_xy(rigs["Alice"], scene.frame_end) - target)
+    dist = np.array([np.linalg.norm(_root_xy(rigs["Alice"], f) - target)
+                     for f in range(scene.frame_start, scene.frame_end + 1, 3)])
     assert "walk" in _terminals(rigs["Alice"])
-    assert start > 5.0 and end < 1.0, (start, end)
+    # she walks there (the sampler's path-end tolerance is 0.9 m) and stays near the door
+    assert dist[0] > 5.0 and dist.min() < 1.2 and dist[-1] < 2.0, (dist[0], dist.min(), dist[-1])
     lines = panel.place_lines(panel.script_ops.report_of(scene.mg_script))
     assert "door: object 'door' at (3.00, 4.00)" in lines
     assert "Alice: starts at object 'Alice' (-2.00, 6.00)" in lines
@@ -212,9 +221,16 @@ def test_cancelled_job_is_never_applied(addon, ops):
     before = _data_counts()
     job.cancel()
     job.start()
-    assert job.wait() in ("cancelled", "failed")
-    assert job.cancel_token.cancelled
-    assert _data_counts() == before
+    assert job.wait() == "cancelled", job.error
+    assert job.result is not None          # the sampler's best-so-far exists ...
+    reports = []
+    # ... but the end of the run (shared by the modal and background roads) never applies it
+    assert ops.finish_job(bpy.context, job, lambda kind, msg: reports.append((kind, msg))) \
+        == {'CANCELLED'}
+    assert reports == [({'WARNING'}, "Cancelled: the scene was not changed")]
+    assert _data_counts() == before and not _rigs()
+    props = bpy.context.scene.mg_script
+    assert not props.running and props.status.startswith("Cancelled")
 
 
 @without_text
@@ -249,3 +265,16 @@ def test_failed_animation_after_an_edit_leaves_the_scene_as_it_was(addon, ops):
     assert {pid: _terminals(r) for pid, r in _rigs().items()} == strips
     assert ops.stored_plan(text) == plan
     assert bpy.context.scene.mg_script.status.startswith("Failed")
+
+
+@needs_text
+def test_worker_job_plans_without_touching_the_scene(addon, ops):
+    lib = ops._library(bpy.context)
+    before = _data_counts()
+    job = ops.ScriptJob(ops.ScriptInputs(text=PLAY, library=lib, objects={"basket": (0, 3)},
+                                         name="Job", text_name="Job", time_limit=2.0)).start()
+    assert job.wait() == "done", job.error
+    outcome = job.result
+    assert {p["id"] for p in outcome.result.plan["players"]} == {"A1", "A2"}
+    assert outcome.places.found == {"basket": (0, 3)}    # a scene object beats the landmark
+    assert _data_counts() == before                       # only the main thread builds

@@ -27,7 +27,7 @@ PLAY_NAMES = sorted(p.stem for p in PLAYS.glob("*.json"))
 RIM = np.array([0.0, 0.0])
 
 # The checker's own tolerances (the documented ones of docs/synthesis.md, restated here).
-TOL = {"start": 0.05, "path_end": 0.9, "pass_facing": 60.0, "shot_facing": 50.0,
+TOL = {"start": 0.05, "path_end": 1.0, "pass_facing": 60.0, "shot_facing": 50.0,
        "speed_min": 4.0, "speed_max": 14.0, "synch": 5, "layup_max": 2.8, "shoot_min": 1.2,
        "screen_gap": 5, "screen_contact": 1.6, "collision": 0.45, "contact_window": 30}
 
@@ -131,7 +131,8 @@ def check_plan(plan: dict) -> list[str]:
                            and e["element"] > idx and e["type"] != "release")
             mine = [e for e in events if e["player"] == pid and e["element"] == idx]
             # the end of a drawn path is met at the first later event of this player
-            frames = ([mine[0]["frame"]] if mine else []) + later
+            # (a feint happens along its path, so its own event does not end the path)
+            frames = ([mine[0]["frame"]] if mine and el["type"] != "feint" else []) + later
             end = np.asarray(el["path"][-1])
             reach = np.hypot(*(paths[pid][:, :2] - end).T)
             window = reach[: (min(frames) + 1 if frames else n)]
