@@ -134,7 +134,7 @@ def run_one(bpy, name: str, source: Path | None, library, args, start_file: str 
         engine=args.engine, resolution=render.parse_resolution(args.resolution),
         samples=args.samples, frame_step=args.frame_step))
     blend = out / f"{name}.blend"
-    bpy.ops.wm.save_as_mainfile(filepath=str(blend), copy=True)
+    bpy.ops.wm.save_as_mainfile(filepath=str(blend), copy=True, compress=True)
     t = time.perf_counter()
     if not args.no_video:
         render.render_video(scene, out / f"{name}.mp4")
@@ -182,6 +182,7 @@ def main(argv: list[str] | None = None) -> int:
     errors = _sub("motion_grammar_addon.errors")
     lib_mod = _sub("motion_grammar_addon.library")
     start_file = bpy.data.filepath or None
+    bpy.context.preferences.filepaths.save_version = 0    # re-runs overwrite, no NAME.blend1
     Path(args.out).mkdir(parents=True, exist_ok=True)
     try:
         library = lib_mod.load_library(args.library or lib_mod.default_library_path())

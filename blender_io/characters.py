@@ -195,8 +195,17 @@ def body_geometry(skeleton, pose_root: np.ndarray | None = None):
     left = pos(l_hip) - pos(r_hip) if l_hip and r_hip else np.array([0.0, 1.0, 0.0])
     left = left - np.dot(left, up) * up
     left /= np.linalg.norm(left)
+    forward = np.cross(left, up)
     verts_all, faces_all, mats, bones = [], [], [], []
     count = 0
+    head = f("Head")
+    if head:   # a nose, so the facing reads even from the top camera
+        v, fc = _sphere(pos(head) + up * 0.08 + forward * 0.105, 0.028, 0.028, up, 8, 6)
+        verts_all.append(v)
+        faces_all.extend(fc)
+        mats.extend([1] * len(fc))
+        bones.extend([head] * len(v))
+        count += len(v)
     for part in body_parts(names):
         if part.kind == "torso":         # pelvis: a squat tube across the hips
             a, b = pos(f(part.a)), pos(f(part.b))

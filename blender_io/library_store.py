@@ -153,6 +153,7 @@ class ImportReport:
 
     added: int = 0
     already_present: int = 0
+    removed: int = 0
     total: int = 0
     terminals: dict[str, int] = field(default_factory=dict)
     thin_terminals: dict[str, int] = field(default_factory=dict)
@@ -162,6 +163,8 @@ class ImportReport:
     def message(self) -> str:
         text = f"added {self.added} clip(s), {self.already_present} already in the library, " \
                f"{self.total} in total"
+        if self.removed:
+            text += f"; removed {self.removed} no longer labelled"
         if self.thin_terminals:
             text += "; thin: " + ", ".join(f"{t} ({n})" for t, n in self.thin_terminals.items())
         return text
@@ -327,8 +330,8 @@ def import_sources(scene, entries: list[tuple[str, str, str]], *, units: str = "
                    library_file: str | None = None, progress: Progress | None = None) -> ImportReport:
     """Import sources into the scene's library; raises ``MotionGrammarError`` on bad input.
 
-    Nothing is changed in the scene when the build fails (sources are recorded only after
-    the engine library was built).
+    Nothing is changed in the scene when the build fails: the new sources are recorded
+    first (the build reads them from the scene) and removed again on any error.
     """
     _lib, _labels, store, _bvh = _engine()
     lib_props = props(scene)
@@ -371,9 +374,19 @@ def store_library(scene, library, progress: Progress | None = None) -> ImportRep
     report = ImportReport(terminals=library.terminals(),
                           thin_terminals=dict(library.thin_terminals),
                           skipped=list(library.skipped))
-    index_of = {c.name: k for k, c in enumerate(lib_props.clips)}   # indices: add() may move items
     todo = [i for i, clip in enumerate(library.clips) if clip.clip_id not in present]
     report.already_present = library.num_clips - len(todo)
+    # clips the new build no longer has (labels edited, sources gone) leave the table too,
+    # so the table, the Actions and the engine library always agree
+    wanted = {clip.clip_id for clip in library.clips}
+    for k in range(len(lib_props.clips) - 1, -1, -1):
+        item = lib_props.clips[k]
+        if item.name not in wanted:
+            if item.action is not None:
+                bpy.data.actions.remove(item.action)
+            lib_props.clips.remove(k)
+            report.removed += 1
+    index_of = {c.name: k for k, c in enumerate(lib_props.clips)}   # indices: add() may move items
     for n, i in enumerate(todo):
         clip = library.clips[i]
         action, _slot = actions_mod.write_channels(

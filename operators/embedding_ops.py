@@ -692,7 +692,7 @@ def show_progress(props, job: TrainingJob) -> str:
     props.loss = p.loss if p.loss is not None else 0.0
     props.fraction, props.elapsed = p.fraction, p.elapsed
     text = f"Embedding: {p.stage or 'starting'}"
-    if p.epochs:
+    if p.epoch:
         text += f", epoch {p.epoch}/{p.epochs}"
     if p.loss is not None:
         text += f", loss {p.loss:.4f}"
@@ -765,7 +765,13 @@ class MOTIONGRAMMAR_OT_train_embedding(bpy.types.Operator):
                 if not isinstance(job.error, MotionGrammarError):
                     log.error("embedding training failed", exc_info=job.error)
             return {'CANCELLED'}
-        path = job.commit()
+        try:
+            path = job.commit()
+        except OSError as exc:
+            job.discard()
+            props.status = f"Failed: cannot write {job.inputs.out} ({exc.strerror})"
+            self.report({'ERROR'}, props.status)
+            return {'CANCELLED'}
         props.model_file = str(path)
         info = job.info
         props.status = (f"Trained on {info.get('frames', 0)} frames "

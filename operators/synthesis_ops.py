@@ -118,6 +118,23 @@ def apply_result(context, job: SynthesisJob) -> str:
             f"{'feasible' if result.feasible else f'{len(result.violations)} violation(s)'}")
 
 
+def poll_into(job: SynthesisJob, props) -> tuple[str, str]:
+    """One main-thread poll: copy the job's progress into the panel properties.
+
+    Returns (state, status-bar text). A plain function so the modal loop's work is testable
+    headless, where modal operators never run.
+    """
+    state = job.poll()
+    p = job.progress
+    props.iteration = p.iteration
+    props.elapsed = p.elapsed
+    if p.best_neg_log_p is not None:
+        props.best_neg_log_p = p.best_neg_log_p
+    best = "-" if p.best_neg_log_p is None else f"{p.best_neg_log_p:.1f}"
+    return state, (f"Motion Grammar: iteration {p.iteration}, best -log P {best}, "
+                   f"{p.elapsed:.1f} s (Esc to cancel)")
+
+
 def _report_error(op, exc: BaseException) -> None:
     problems = getattr(exc, "problems", None) or []
     op.report({'ERROR'}, str(exc))
@@ -211,16 +228,9 @@ class _SynthesisBase:
             job.cancel()
         if event.type != 'TIMER' and not job.cancel_token.cancelled:
             return {'PASS_THROUGH'}
-        state = job.poll()
-        p = job.progress
-        props.iteration = p.iteration
-        props.elapsed = p.elapsed
-        if p.best_neg_log_p is not None:
-            props.best_neg_log_p = p.best_neg_log_p
+        state, text = poll_into(job, props)
         if state == "running":
-            best = "-" if p.best_neg_log_p is None else f"{p.best_neg_log_p:.1f}"
-            self._set_status(context, f"Motion Grammar: iteration {p.iteration}, best -log P "
-                                      f"{best}, {p.elapsed:.1f} s (Esc to cancel)")
+            self._set_status(context, text)
             return {'RUNNING_MODAL'}
         context.window_manager.event_timer_remove(self._timer)
         return self._finish(context, job)

@@ -23,7 +23,7 @@ def training_lines(props) -> list[str]:
     if not props.running:
         return [props.status] if props.status else []
     lines = [f"Stage: {props.stage or 'starting'}"]
-    if props.epochs_of_stage:
+    if props.epoch:
         lines.append(f"Epoch {props.epoch}/{props.epochs_of_stage}, loss {props.loss:.4f}")
     lines.append(f"{100 * props.fraction:.0f} %, {props.elapsed:.0f} s")
     return lines

@@ -80,6 +80,42 @@ class MOTIONGRAMMAR_PT_library(bpy.types.Panel):
             layout.label(text=bpy.path.basename(lib_props.library_file), icon='FILE')
 
 
+def clip_details(item) -> list[str]:
+    """Lines describing one stored clip (label, source range, events, partner, ball hand)."""
+    import json
+
+    lines = [f"{item.terminal} ({item.label})", f"{item.source} [{item.start}, {item.end}]",
+             f"{item.length} frames"]
+    events = json.loads(item.events_json or "{}")
+    if events:
+        lines.append("events: " + ", ".join(f"{k} @{v}" for k, v in sorted(events.items())))
+    if item.partner:
+        lines.append(f"partner: {item.partner}")
+    if item.ball_hand:
+        lines.append(f"ball: {item.ball_hand} hand")
+    return lines
+
+
+class MOTIONGRAMMAR_PT_library_clip(bpy.types.Panel):
+    bl_idname = "MOTIONGRAMMAR_PT_library_clip"
+    bl_label = "Clip"
+    bl_space_type = 'VIEW_3D'
+    bl_region_type = 'UI'
+    bl_category = CATEGORY
+    bl_parent_id = "MOTIONGRAMMAR_PT_library"
+
+    @classmethod
+    def poll(cls, context):
+        lib_props = data_of(context)
+        return 0 <= lib_props.active_index < len(lib_props.clips)
+
+    def draw(self, context):
+        lib_props = data_of(context)
+        col = self.layout.column(align=True)
+        for line in clip_details(lib_props.clips[lib_props.active_index]):
+            col.label(text=line)
+
+
 class MOTIONGRAMMAR_PT_library_stats(bpy.types.Panel):
     bl_idname = "MOTIONGRAMMAR_PT_library_stats"
     bl_label = "Statistics"
@@ -99,4 +135,5 @@ class MOTIONGRAMMAR_PT_library_stats(bpy.types.Panel):
             col.label(text=f"{terminal}: {count}", icon=icon)
 
 
-classes = (MOTIONGRAMMAR_UL_clips, MOTIONGRAMMAR_PT_library, MOTIONGRAMMAR_PT_library_stats)
+classes = (MOTIONGRAMMAR_UL_clips, MOTIONGRAMMAR_PT_library, MOTIONGRAMMAR_PT_library_clip,
+           MOTIONGRAMMAR_PT_library_stats)

@@ -56,7 +56,8 @@ def main() -> int:
         return 1
     out = Path(args.out) if args.out else REPO / "sample_blends" / f"{args.play}.blend"
     out.parent.mkdir(parents=True, exist_ok=True)
-    bpy.ops.wm.save_as_mainfile(filepath=str(out))
+    bpy.context.preferences.filepaths.save_version = 0   # no .blend1 backup in the repo
+    bpy.ops.wm.save_as_mainfile(filepath=str(out), compress=True)
     print(f"wrote {out} ({len(read.diagram.players)} players, {len(read.diagram.elements)} elements)")
     return 0
 

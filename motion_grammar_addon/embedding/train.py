@@ -11,7 +11,7 @@ import numpy as np
 from .bundle import EmbeddingModel
 from .corpus import Take, load_corpus, split_takes
 from .frames import WINDOW, skeleton_signature
-from .model import TrainConfig, head_config, train_autoencoder, train_heads
+from .model import Cancelled, TrainConfig, head_config, train_autoencoder, train_heads
 
 log = logging.getLogger(__name__)
 STD_FLOOR = 1e-3
@@ -61,8 +61,13 @@ def train_model(takes: list[Take], terminals: list[str], cfg: TrainConfig,
 def train_from_sources(sources: list[Path], cfg: TrainConfig, holdout: float = 0.0,
                        ) -> tuple[EmbeddingModel, list[Take]]:
     """Read the sources, hold out ``holdout`` of the labelled takes (whole takes), train."""
-    takes, terminals = load_corpus(sources, progress=cfg.progress and
-                                   (lambda m, f: cfg.progress(m, 0.0)))
+    def reading(message: str, fraction: float) -> None:
+        if cfg.cancelled():                    # reading the SNU set takes seconds
+            raise Cancelled("reading takes")
+        if cfg.progress:
+            cfg.progress(message, 0.0)
+
+    takes, terminals = load_corpus(sources, progress=reading)
     train, held = split_takes(takes, holdout, cfg.seed) if holdout > 0 else (takes, [])
     model = train_model(train, terminals, cfg)
     model.info["held_out"] = sorted({t.group for t in held})

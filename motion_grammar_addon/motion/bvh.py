@@ -92,6 +92,11 @@ class _Tokens:
 
 def _parse_hierarchy(tokens: _Tokens) -> Skeleton:
     first = tokens.peek()
+    if first is None and tokens.motion_line is not None:
+        raise tokens.error("missing HIERARCHY: the file starts with its MOTION block",
+                           tokens.motion_line,
+                           hint="a BVH file starts with HIERARCHY then ROOT; restore the "
+                                "skeleton definition before MOTION")
     if first is None or first.upper() != "HIERARCHY":
         raise tokens.error(f"not a BVH file: expected 'HIERARCHY', found "
                            f"{first!r}" if first else "not a BVH file: it is empty",

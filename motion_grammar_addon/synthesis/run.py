@@ -205,13 +205,18 @@ def extend_to_cover(ctx, grammar, rep, players, reused_ids, rng) -> None:
 
 
 def synthesize(diagram, library, grammar="basketball", *, seed: int = 0,
-               time_limit: float = 10.0, chains: int = 4, init=None,
+               time_limit: float = 10.0, chains: int | None = None, init=None,
                progress: Callable[[dict], None] | None = None,
                cancel: CancelToken | None = None, weights: Weights | None = None,
                tolerances: Tolerances | None = None, processes: bool | None = None,
                until_feasible: bool = True) -> SynthesisResult:
-    """Multi-level MCMC with parallel tempering (see the module docstring)."""
+    """Multi-level MCMC with parallel tempering (see the module docstring).
+
+    ``chains`` defaults to the number of cores, at most 4 (one process per chain).
+    ``until_feasible=False`` samples for the whole ``time_limit`` (benchmark curves)."""
     started = time.perf_counter()
+    if chains is None:
+        chains = max(1, min(4, os.cpu_count() or 1))
     cpu0 = _cpu()
     from ..tactics import analyse
     weights = weights or Weights()

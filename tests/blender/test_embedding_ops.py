@@ -364,16 +364,18 @@ def test_live_progress_as_the_modal_timer_shows_it(tiny_snu, tmp_path, ops, mg):
     seen, fractions = set(), []
     while job.poll(timeout=0.05) == "running":
         line = ops.show_progress(props, job)
-        assert line.startswith("Embedding: ")
-        if props.epochs_of_stage:
+        assert line.startswith("Embedding: ") and ("epoch" in line) == bool(props.epoch)
+        if props.epoch:
             seen.add(props.stage)
             fractions.append(props.fraction)
             assert props.loss > 0 and 1 <= props.epoch <= props.epochs_of_stage
             assert any(text.startswith("Epoch ") for text in panel.training_lines(props))
     assert job.state == "done", job.error
     ops.show_progress(props, job)
-    assert {"layer 1", "layer 4", "fine-tune", "segmentation", "classification"} <= seen | {
-        props.stage}
+    stages = {"layer 1", "layer 2", "layer 3", "layer 4", "fine-tune", "segmentation",
+              "classification"}
+    # the timer shows the latest message of each poll: stages seen move forward, end last
+    assert seen <= stages and len(seen) >= 2 and props.stage == "classification"
     assert fractions == sorted(fractions) and props.fraction == pytest.approx(1.0)
     assert not out.exists() and ops.partial_path(out).is_file()   # only commit() publishes
     assert job.commit() == out and out.is_file()

@@ -154,6 +154,13 @@ def test_statistics_and_terminal_filter(snu_take, mg):
     assert shown and set(shown) == {"pass"}
     flags = panel.filter_clip_flags(lib.clips, "s_004_1_2", "", 1)
     assert all(("s_004_1_2" in c.name) == bool(f) for c, f in zip(lib.clips, flags))
+    passing = next(c for c in lib.clips if c.terminal == "pass" and c.partner)
+    details = panel.clip_details(passing)
+    assert details[0] == "pass (pass)" and any(line.startswith("events: release @") for line in details)
+    assert f"partner: {passing.partner}" in details
+    for idname in ("MOTIONGRAMMAR_PT_library", "MOTIONGRAMMAR_PT_library_clip",
+                   "MOTIONGRAMMAR_PT_library_stats", "MOTIONGRAMMAR_UL_clips"):
+        assert hasattr(bpy.types, idname), idname
 
 
 def test_undo_removes_an_import(snu_take, mg):
@@ -253,3 +260,18 @@ def test_saving_keeps_the_library_file_beside_the_blend(prefixed_files, tmp_path
     bpy.ops.wm.open_mainfile(filepath=str(moved / "shot.blend"))
     engine_lib = library_store.engine_library(bpy.context.scene)
     assert [c.clip_id for c in engine_lib.clips] == [c.name for c in _lib().clips]
+
+
+def test_reimport_after_relabelling_drops_stale_clips(tmp_path, shared_mocap, mg):
+    take = shared_mocap / "cmu16_30fps_cm" / "16_12_1.bvh"
+    csv_path = tmp_path / "labels.csv"
+    csv_path.write_text(f"file,start,end,label\n{take},0,40,idle\n{take},41,80,walk\n")
+    run = lambda: bpy.ops.motion_grammar.import_bvh(  # noqa: E731
+        source='FILES', directory=str(tmp_path), files=[{"name": csv_path.name}])
+    assert run() == {'FINISHED'}
+    assert sorted(c.terminal for c in _lib().clips) == ["idle", "walk"]
+    csv_path.write_text(f"file,start,end,label\n{take},0,40,idle\n{take},41,80,run\n")
+    assert run() == {'FINISHED'}
+    assert sorted(c.terminal for c in _lib().clips) == ["idle", "run"]
+    assert sorted(a.name for a in bpy.data.actions if a.name.startswith("MG:")) == \
+        sorted("MG:" + c.name for c in _lib().clips)

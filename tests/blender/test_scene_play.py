@@ -238,3 +238,26 @@ def test_synthesis_panel_and_operators_are_registered(addon, mg):
     assert panel.status_lines(props) == ["done"]
     # the Cancel operator only polls while a run is going
     assert not bpy.ops.motion_grammar.synthesize_cancel.poll()
+
+
+def test_modal_poll_reports_progress_then_applies(addon, mg, library):
+    """What the modal timer does, driven by hand (timers and modal handlers never run headless)."""
+    ops = mg("operators.synthesis_ops")
+    job_mod = mg("blender_io.synthesis_job")
+    diagram = mg("motion_grammar_addon.tactics").load_diagram(PLAYS / "double_team.json")
+    job = job_mod.SynthesisJob(job_mod.JobInputs(diagram=diagram, library=library,
+                                                 time_limit=3.0, chains=2)).start()
+    props = bpy.context.scene.mg_synthesis
+    import time
+    seen = []
+    while True:
+        state, text = ops.poll_into(job, props)
+        seen.append((props.iteration, props.elapsed, text))
+        if state != "running":
+            break
+        time.sleep(0.2)
+    assert state in ("done", "cancelled") and job.result is not None
+    assert seen[-1][1] > 0 and "iteration" in seen[-1][2] and "best -log P" in seen[-1][2]
+    assert not _rigs()                                  # nothing applied while running
+    summary = ops.apply_result(bpy.context, job)        # the main-thread apply step
+    assert "players" in summary and set(_rigs()) == {p.id for p in diagram.players}
