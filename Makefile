@@ -107,10 +107,11 @@ test-blender50: $(STAMP50) $(SCRATCH)/b50/.dirs
 	  $(PY50) -m pytest $(PYTEST_ARGS) -p no:cacheprovider tests/blender
 
 # ---------------------------------------------------------------- demo
-# demo = the library preview (sample_blends/demo_library.py) + one thesis play synthesised and
-# rendered to video by batch_render.py (helper H). DEMO_PLAY_ARGS overrides the play step.
+# demo = the library preview (sample_blends/demo_library.py) + the shipped court scene with a
+# play sketched on its Tactics board, synthesised and rendered headless to video by
+# batch_render.py with the shipped sample library. DEMO_PLAY_ARGS overrides the play step.
 SHIPPED_LIBRARY := $(REPO)/motion_grammar_addon/data/library/snu_basketball.mglib
-DEMO_PLAY       ?= $(REPO)/motion_grammar_addon/data/plays/pass_and_shoot.json
+DEMO_BLEND      ?= $(REPO)/sample_blends/pass_and_shoot.blend
 
 demo: setup demo-library demo-play
 
@@ -123,9 +124,9 @@ demo-library: $(STAMP45) $(SCRATCH)/demo/.dirs
 demo-play: demo-library
 	@lib=$(SHIPPED_LIBRARY); [ -f "$$lib" ] || lib=$(OUT)/demo/sample_library.mglib; \
 	args='$(DEMO_PLAY_ARGS)'; \
-	[ -n "$$args" ] || args="--diagram $(DEMO_PLAY) --library $$lib --out $(OUT)/demo"; \
+	[ -n "$$args" ] || args="--blend $(DEMO_BLEND) --library $$lib --out $(OUT)/demo"; \
 	cd $(REPO) && $(call isolated,demo) timeout -k 30 $(TIMEOUT_DEMO) $(PY45) batch_render.py $$args
-	@echo "demo: play video in $(OUT)/demo/"
+	@echo "demo: $(OUT)/demo/pass_and_shoot.mp4 (+ .plan.json, .blend)"
 
 # ---------------------------------------------------------------- packaging
 validate: $(STAMP45)

@@ -5,6 +5,9 @@
     python batch_render.py [--blend FILE.blend] --diagram PATH... --library LIB --out DIR ...
                                                                             (bpy module)
 
+With ``--script FILE...`` each text script becomes a plan through the text-to-animation
+engine (the same sampler) and is rendered the same way.
+
 For every diagram ``NAME.json`` this writes ``NAME.plan.json``, ``NAME.blend`` and ``NAME.mp4``
 (and with ``--frames`` PNG frames in ``NAME_frames/``) into DIR and prints a summary row. With
 no ``--diagram`` the play sketched on the Tactics board of the opened .blend is rendered
@@ -44,6 +47,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="open this .blend first (what `blender -b FILE` does; for python runs)")
     p.add_argument("--plan", nargs="+", default=[], metavar="PATH",
                    help="render existing plan@1 files instead of synthesising")
+    p.add_argument("--script", nargs="+", default=[], metavar="FILE",
+                   help="text scripts: each becomes a plan (text to animation) and a video")
+    p.add_argument("--scene", default=None, metavar="SCENE.json",
+                   help="named places for --script: {name: [x, y]} in court metres")
     p.add_argument("--library", default=None, metavar="LIB",
                    help="action library .mglib (default: the shipped sample library)")
     p.add_argument("--out", required=True, metavar="DIR", help="output folder")
@@ -100,8 +107,26 @@ def synthesise(diagram, library, args):
     return job.result
 
 
+def animate(path: Path, library, args) -> tuple[dict, bool]:
+    """A script file -> plan@1 through the text-to-animation engine."""
+    text_anim = _sub("motion_grammar_addon.text.animate")
+    staging = _sub("motion_grammar_addon.text.staging")
+    scene = staging.read_scene_file(args.scene) if args.scene else {}
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise _sub("motion_grammar_addon.errors").TextError(
+            f"cannot read the script: {exc.strerror}", where=str(path)) from exc
+    result = text_anim.animate_script(text, library, grammar=args.grammar, scene=scene,
+                                      seed=args.seed, time_limit=args.time_limit,
+                                      name=path.stem)
+    for problem in result.problems:
+        log.warning("%s: %s", path.name, problem)
+    return result.plan, result.feasible
+
+
 def run_one(bpy, name: str, source: Path | None, library, args, start_file: str | None,
-            plan: dict | None = None) -> dict:
+            plan: dict | None = None, script: Path | None = None) -> dict:
     """One diagram (or sketch, or plan) -> NAME.plan.json, NAME.blend, NAME.mp4."""
     out = Path(args.out)
     row = {"name": name, "ok": False, "feasible": None, "frames": 0, "seconds": 0.0,
@@ -109,7 +134,12 @@ def run_one(bpy, name: str, source: Path | None, library, args, start_file: str 
     t0 = time.perf_counter()
     _reset_scene(bpy, start_file)
     scene = bpy.context.scene
-    if plan is None:
+    if script is not None:
+        t = time.perf_counter()
+        plan, feasible = animate(script, library, args)
+        row["synth_s"] = time.perf_counter() - t
+        row["feasible"] = feasible
+    elif plan is None:
         if source is not None:
             diagram = _sub("motion_grammar_addon.tactics").load_diagram(source)
         else:
@@ -190,8 +220,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"batch_render.py: {exc}", file=sys.stderr)
         return 1
     jobs: list[tuple[str, Path | None, dict | None]] = []
+    scripts = {Path(f).stem: Path(f) for f in args.script}
     for d in args.diagram:
         jobs.append((Path(d).stem, Path(d), None))
+    for name, path in scripts.items():
+        jobs.append((name, path, {"__script__": True}))
     for p in args.plan:
         path = Path(p)
         try:
@@ -211,6 +244,10 @@ def main(argv: list[str] | None = None) -> int:
         try:
             if plan is not None and "__error__" in plan:
                 raise errors.MotionGrammarError(plan["__error__"])
+            if plan is not None and "__script__" in plan:
+                rows.append(run_one(bpy, name, None, library, args, start_file,
+                                    script=source))
+                continue
             rows.append(run_one(bpy, name, source if plan is None else None, library, args,
                                 start_file, plan))
         except errors.MotionGrammarError as exc:

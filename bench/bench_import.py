@@ -6,7 +6,9 @@ for each data set (cmu16 cm, CMU mb2 in CMU units at 120 fps, SNU cm) a few file
 as whole-take clips (ours: parse, metres/Z-up, clip features, transition costs, one slotted
 Action per file with bulk keys, the .mglib written). Blender's side is
 ``import_anim.bvh`` per file (armature + action per file, native rotations). Both run into
-an empty scene in this process; it prints seconds per side and the ratio Blender / ours.
+an empty scene in this process (files already in the page cache; small rows: best of
+``--repeat`` alternating runs); it prints seconds per side and the ratio Blender / ours, and
+where our time goes.
 
 Run: ``make bench`` (isolated HOME/TMPDIR) or
 ``.venv/bin/python bench/bench_import.py [--files-per-set N]``.
@@ -128,8 +130,11 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--files-per-set", type=int, default=6,
                         help="whole-file clips per CMU data set")
-    parser.add_argument("--snu-takes", type=int, default=8,
-                        help="annotated SNU takes for the folder import (0 = all)")
+    parser.add_argument("--snu-takes", type=int, default=0,
+                        help="annotated SNU takes for the folder import (0 = all, the real "
+                             "library import; about 1.5 min for Blender's side)")
+    parser.add_argument("--repeat", type=int, default=3,
+                        help="runs per side for the small rows (best time counts)")
     args = parser.parse_args()
     addon = _load_addon()
     rows = []
@@ -138,7 +143,7 @@ def main() -> int:
         snu_root, snu_files = _labelled_takes(DATASETS["snu"][0].parent, args.snu_takes or None)
         rows.append(("snu .lab folder", len(snu_files), _frames(snu_files),
                      lambda: _ours_folder(snu_root),
-                     lambda: _blender(snu_files, DATASETS["snu"][1])))
+                     lambda: _blender(snu_files, DATASETS["snu"][1]), snu_files))
         for name in ("cmu16", "cmu_mb2", "snu"):
             folder, scale = DATASETS[name]
             pattern = "06_*.bvh" if name == "cmu_mb2" else "*.bvh"   # one skeleton per library
@@ -146,20 +151,27 @@ def main() -> int:
             files = files[: args.files_per_set]
             rows.append((f"{name} files", len(files), _frames(files),
                          lambda files=files: _ours_files(files),
-                         lambda files=files, scale=scale: _blender(files, scale)))
-        # warm-up: first calls import modules and compile caches on both sides
+                         lambda files=files, scale=scale: _blender(files, scale), files))
+        # warm-up: the page cache holds every file (neither side pays cold disk reads), and
+        # the first calls import modules and compile caches on both sides
+        for path in {*snu_files, *(f for row in rows[1:] for f in row[5])}:
+            path.read_bytes()
         warm = [sorted(DATASETS["cmu16"][0].glob("*.bvh"))[0]]
         _ours_files(warm)
         _blender(warm, DATASETS["cmu16"][1])
         print(f"{'import':16} {'files':>5} {'frames':>7} {'ours s':>8} {'blender s':>10} {'ratio':>7}")
         total_ours = total_blender = 0.0
-        for label, count, frames, ours_fn, theirs_fn in rows:
+        for label, count, frames, ours_fn, theirs_fn, _files in rows:
+            # best of N alternating runs: the machine is shared, the minimum is the least noisy
+            repeat = 1 if frames > 50000 else args.repeat
             try:
-                ours = ours_fn()
+                ours = theirs = float("inf")
+                for _ in range(repeat):
+                    ours = min(ours, ours_fn())
+                    theirs = min(theirs, theirs_fn())
             except RuntimeError as exc:   # an engine refusal (e.g. fps) is reported, not hidden
                 print(f"{label:16} ours refused: {str(exc).splitlines()[0][:110]}")
                 continue
-            theirs = theirs_fn()
             total_ours += ours
             total_blender += theirs
             print(f"{label:16} {count:5d} {frames:7d} {ours:8.2f} {theirs:10.2f} {theirs / ours:6.1f}x")

@@ -1,8 +1,9 @@
 """Synthesis speed and quality on the seven shipped plays (thesis table 3.2 / figure 3.6).
 
-Per play, median over seeds: seconds to a scene without violations (sampling only, and
-total with the plan and ball path), final -log P, Q_I iterations per second, acceptance
-rates, with a single in-process chain run in the same process as the baseline (ratio
+Per play, median over seeds: seconds to a scene without violations (sampling only; its CPU
+seconds over this process and the chain processes, which tells what the wall time would be
+on an otherwise idle machine; and total with the plan and ball path), final -log P, Q_I
+iterations per second, acceptance rates (coldest, hottest chain), with a single in-process chain run in the same process as the baseline (ratio
 single / tempered). Then the thesis figure 3.6: the best -log P over wall time of one chain
 against two tempered chains (separate processes) at equal wall time, averaged over seeds,
 saved as a PNG.
@@ -45,6 +46,7 @@ def run_play(path, library, grammar, seeds, time_limit, chains, processes=None):
             "total": res.seconds if res.feasible else math.inf,
             "neg_log_p": res.neg_log_p,
             "it_per_s": res.stats["iterations"] / max(sampling, 1e-9),
+            "cpu": res.stats.get("sampling_cpu_seconds", math.nan) if res.feasible else math.inf,
             "acceptance": [a["inner"] for a in res.stats["acceptance"]],
             "structural": [a["structural"] for a in res.stats["acceptance"]],
             "violations": len(res.violations)})
@@ -91,14 +93,17 @@ def main() -> int:
     grammar = load_grammar("basketball")
     names = args.plays.split(",") if args.plays else sorted(p.stem for p in PLAYS.glob("*.json"))
     seeds = list(range(args.seeds))
-    print(f"{'play':16s} {'feasible':>8s} {'to feas. s':>10s} {'total s':>8s} {'-logP':>7s} "
-          f"{'it/s':>6s} {'accept':>13s} {'single s':>9s} {'ratio':>6s}")
+    print(f"{'play':16s} {'feasible':>8s} {'to feas. s':>10s} {'cpu s':>6s} {'total s':>8s} "
+          f"{'-logP':>7s} {'it/s':>6s} {'accept':>13s} {'single s':>9s} {'ratio':>6s}")
     for name in names:
         path = PLAYS / f"{name}.json"
         rows = run_play(path, library, grammar, seeds, args.time_limit, args.chains)
         ok = sum(r["feasible"] for r in rows)
-        acc = np.mean([r["acceptance"] for r in rows if r["acceptance"]], axis=0)
+        # acceptance of the coldest chain and of the hottest (when the run got that far)
+        acc = [float(np.mean([r["acceptance"][0] for r in rows])),
+               float(np.mean([r["acceptance"][-1] for r in rows]))]
         line = (f"{name:16s} {ok:>4d}/{len(rows):<3d} {median(rows, 'to_feasible'):10.2f} "
+                f"{median(rows, 'cpu'):6.2f} "
                 f"{median(rows, 'total'):8.2f} {median(rows, 'neg_log_p'):7.2f} "
                 f"{median(rows, 'it_per_s'):6.0f} {str(np.round(acc, 2).tolist()):>13s}")
         if not args.no_baseline:

@@ -26,6 +26,8 @@ from . import armature as armature_mod
 log = logging.getLogger(__name__)
 
 _INTERPOLATION = {"CONSTANT": 0, "LINEAR": 1, "BEZIER": 2}
+#: ``ActionChannelbagFCurves.new`` accepts ``group_name`` (Blender 5.0; not 4.5).
+_NEW_TAKES_GROUP = "group_name" in bpy.types.ActionChannelbagFCurves.bl_rna.functions["new"].parameters
 
 
 @dataclass(frozen=True)
@@ -152,11 +154,14 @@ def write_channels(skeleton, channels: PoseChannels, name: str, *, frame_start: 
     bag = action.layers.new("Layer").strips.new(type='KEYFRAME').channelbag(slot, ensure=True)
     groups = {}
     for (j, path, index), curve_co in zip(specs, co):
-        group = groups.get(j)
-        if group is None:
-            group = groups[j] = bag.groups.new(skeleton.names[j])
-        fc = bag.fcurves.new(path, index=index)
-        fc.group = group
+        if _NEW_TAKES_GROUP:   # 5.0: one call makes the curve inside its bone's group
+            fc = bag.fcurves.new(path, index=index, group_name=skeleton.names[j])
+        else:
+            group = groups.get(j)
+            if group is None:
+                group = groups[j] = bag.groups.new(skeleton.names[j])
+            fc = bag.fcurves.new(path, index=index)
+            fc.group = group
         kps = fc.keyframe_points
         kps.add(num_frames)
         kps.foreach_set("co", curve_co.ravel())

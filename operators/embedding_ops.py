@@ -27,12 +27,9 @@ from __future__ import annotations
 import csv
 import logging
 import os
-import queue
 import re
 import shutil
 import tempfile
-import threading
-import time
 import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -45,6 +42,7 @@ from bpy_extras.io_utils import ImportHelper
 from ..blender_io import actions as actions_mod
 from ..blender_io import armature as armature_mod
 from ..blender_io import library_store
+from ..blender_io.jobs import Job, JobCancelled
 from ..motion_grammar_addon.errors import LibraryError, MotionGrammarError
 from ..motion_grammar_addon.library.terminals import BASKETBALL_TERMINALS
 
@@ -114,86 +112,48 @@ def partial_path(out: Path) -> Path:
     return out.with_name(out.name + ".partial")
 
 
-class TrainingJob:
-    """Train on a thread; states: idle, running, done, failed, cancelled. Never touches bpy.
+class TrainingJob(Job):
+    """Train on a thread (``blender_io.jobs.Job``); states: idle, running, done, failed,
+    cancelled. Never touches bpy.
 
     The model is written to ``partial_path(out)``; ``commit()`` (main thread) moves it to
     ``out`` and ``discard()`` removes it, so only a finished, uncancelled run replaces a model.
     """
 
+    thread_name = "motion-grammar-embedding"
+
     def __init__(self, inputs: TrainInputs) -> None:
-        self.inputs = inputs
-        self.progress = TrainProgress(epochs=inputs.epochs)
-        self.state = "idle"
-        self.error: BaseException | None = None
-        self.info: dict = {}
-        self._cancel = threading.Event()
-        self._queue: queue.Queue = queue.Queue()
-        self._thread: threading.Thread | None = None
-        self._started = 0.0
+        super().__init__(inputs, TrainProgress(epochs=inputs.epochs))
+
+    @property
+    def info(self) -> dict:
+        """The trained model's info (frames, seconds, terminals) once done, else ``{}``."""
+        return self.result if self.result is not None else {}
+
+    @property
+    def cancel_requested(self) -> bool:
+        return self.cancelled
 
     # ---- worker side
-    def _run(self) -> None:
+    def run(self) -> dict:
         from ..motion_grammar_addon.embedding.model import Cancelled, TrainConfig
         from ..motion_grammar_addon.embedding.train import train_from_sources
         try:
             cfg = TrainConfig(epochs=self.inputs.epochs, seed=self.inputs.seed, threads=1,
                               code_size=self.inputs.code_size,
-                              progress=lambda m, f: self._queue.put(("progress", (m, f))),
-                              cancelled=self._cancel.is_set)
+                              progress=lambda m, f: self._on_progress((m, f)),
+                              cancelled=lambda: self.cancelled)
             model, _held = train_from_sources(self.inputs.sources, cfg)
-            if self._cancel.is_set():
+            if self.cancelled:
                 raise Cancelled("after training")
             model.save(partial_path(self.inputs.out))
-            self._queue.put(("done", dict(model.info, terminals=list(model.terminals))))
         except Cancelled:
-            self._queue.put(("cancelled", None))
-        except BaseException as exc:   # reported on the main thread
-            self._queue.put(("failed", exc))
+            raise JobCancelled() from None
+        return dict(model.info, terminals=list(model.terminals))
 
     # ---- main-thread side
-    def start(self) -> "TrainingJob":
-        self.state = "running"
-        self._started = time.perf_counter()
-        self._thread = threading.Thread(target=self._run, name="motion-grammar-embedding",
-                                        daemon=True)
-        self._thread.start()
-        return self
-
-    def cancel(self) -> None:
-        self._cancel.set()
-
-    @property
-    def cancel_requested(self) -> bool:
-        return self._cancel.is_set()
-
-    def poll(self, timeout: float = 0.0) -> str:
-        """Drain worker messages; returns the state. ``timeout`` waits for the first one."""
-        self.progress.elapsed = time.perf_counter() - self._started
-        block = timeout > 0
-        while True:
-            try:
-                kind, payload = self._queue.get(block=block, timeout=timeout if block else None)
-            except queue.Empty:
-                break
-            block = False
-            if kind == "progress":
-                parse_progress(payload[0], payload[1], self.progress)
-            elif kind == "done":
-                self.info = payload
-                self.state = "cancelled" if self._cancel.is_set() else "done"
-            elif kind == "cancelled":
-                self.state = "cancelled"
-            elif kind == "failed":
-                self.error, self.state = payload, "failed"
-        return self.state
-
-    def wait(self, poll_interval: float = 0.1) -> str:
-        while self.poll(timeout=poll_interval) == "running":
-            pass
-        if self._thread is not None:
-            self._thread.join(timeout=5.0)
-        return self.state
+    def _fold_progress(self, payload: tuple[str, float]) -> None:
+        parse_progress(payload[0], payload[1], self.progress)
 
     def commit(self) -> Path:
         os.replace(partial_path(self.inputs.out), self.inputs.out)

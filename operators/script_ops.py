@@ -220,30 +220,28 @@ class ScriptOutcome:
 
 
 class ScriptJob(SynthesisJob):
-    """H's worker/queue/cancel machinery running ``animate_script`` instead of ``synthesize``."""
+    """H's synthesis job (``blender_io.jobs.Job`` machinery, F's cancel token and progress)
+    running ``animate_script`` instead of ``synthesize``."""
 
     inputs: ScriptInputs
 
-    def _run(self) -> None:
+    def run(self) -> ScriptOutcome:
         from ..motion_grammar_addon.text import extract_script
         from ..motion_grammar_addon.text.animate import animate_script
-        try:
-            inp = self.inputs
-            self._on_progress({"stage": "parsing the script"})
-            parsed = extract_script(inp.text)
-            places = resolve_places(parsed.objects, inp.objects,
-                                    [c.name for c in parsed.characters])
-            self._on_progress({"stage": "loading word vectors"})
-            mapper = verb_mapper(tuple(sorted(inp.library.terminals())))
-            self._on_progress({"stage": "sampling"})
-            result = animate_script(inp.text, inp.library, grammar=inp.grammar,
-                                    scene=places.scene_mapping(), seed=inp.seed,
-                                    time_limit=inp.time_limit, mapper=mapper, init=inp.init,
-                                    progress=self._on_progress, cancel=self.cancel_token,
-                                    name=inp.name)
-            self._queue.put(("done", ScriptOutcome(result, places)))
-        except BaseException as exc:   # reported on the main thread, never swallowed
-            self._queue.put(("failed", exc))
+        inp = self.inputs
+        self._on_progress({"stage": "parsing the script"})
+        parsed = extract_script(inp.text)
+        places = resolve_places(parsed.objects, inp.objects,
+                                [c.name for c in parsed.characters])
+        self._on_progress({"stage": "loading word vectors"})
+        mapper = verb_mapper(tuple(sorted(inp.library.terminals())))
+        self._on_progress({"stage": "sampling"})
+        result = animate_script(inp.text, inp.library, grammar=inp.grammar,
+                                scene=places.scene_mapping(), seed=inp.seed,
+                                time_limit=inp.time_limit, mapper=mapper, init=inp.init,
+                                progress=self._on_progress, cancel=self.cancel_token,
+                                name=inp.name)
+        return ScriptOutcome(result, places)
 
 
 # ----------------------------------------------------------------------------- properties

@@ -133,6 +133,13 @@ class MOTIONGRAMMAR_PT_library_stats(bpy.types.Panel):
         for terminal, count in stats["terminals"].items():
             icon = 'ERROR' if terminal in stats["thin"] else 'DOT'
             col.label(text=f"{terminal}: {count}", icon=icon)
+        lib_props = data_of(context)
+        if len(lib_props.sources):
+            col.separator()
+            for source in lib_props.sources:
+                icon = {'FOLDER': 'FILE_FOLDER', 'CSV': 'FILE_TEXT', 'LIBRARY': 'ASSET_MANAGER'}
+                col.label(text=bpy.path.basename(source.path.rstrip("/")) or source.path,
+                          icon=icon.get(source.kind, 'FILE'))
 
 
 classes = (MOTIONGRAMMAR_UL_clips, MOTIONGRAMMAR_PT_library, MOTIONGRAMMAR_PT_library_clip,

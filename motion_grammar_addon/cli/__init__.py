@@ -48,7 +48,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return int(args.handler(args) or 0)
     except MotionGrammarError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        message = str(exc)
+        print(f"error: {message}", file=sys.stderr)
         for problem in getattr(exc, "problems", []):
-            print(f"  - {problem}", file=sys.stderr)
+            if str(problem) != message:          # a single problem is already the message
+                print(f"  - {problem}", file=sys.stderr)
         return 1

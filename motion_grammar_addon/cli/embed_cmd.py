@@ -17,7 +17,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     cmds.required = True
 
     train = cmds.add_parser("train", help="train autoencoder + heads on capture folders")
-    train.add_argument("--source", type=Path, action="append", required=True, metavar="DIR")
+    train.add_argument("--source", type=Path, action="extend", nargs="+", required=True,
+                       metavar="DIR", help="capture folder(s); repeat or list several")
     train.add_argument("--out", type=Path, required=True, metavar="MODEL")
     train.add_argument("--epochs", type=int, default=12)
     train.add_argument("--seed", type=int, default=0)
@@ -29,7 +30,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     evaluate = cmds.add_parser("evaluate", help="tables of thesis 4.5 on held-out takes")
     evaluate.add_argument("--model", type=Path, default=None)
-    evaluate.add_argument("--source", type=Path, action="append", required=True, metavar="DIR")
+    evaluate.add_argument("--source", type=Path, action="extend", nargs="+", required=True,
+                          metavar="DIR", help="capture folder(s); repeat or list several")
     evaluate.add_argument("--json", action="store_true")
     evaluate.add_argument("--no-baselines", action="store_true")
     evaluate.set_defaults(handler=_evaluate)

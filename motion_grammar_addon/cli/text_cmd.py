@@ -75,23 +75,6 @@ def _library(library_arg: str | None):
     return load_library(library_arg or default_library_path())
 
 
-def _read_scene(path: Path | None) -> dict:
-    if path is None:
-        return {}
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, json.JSONDecodeError) as exc:
-        raise TextError(f"cannot read the scene: {exc}", where=str(path),
-                        hint='write {"door": [3.0, 8.0], "Alice": [0.0, 6.0]}') from exc
-    places = data.get("places", data) if isinstance(data, dict) else None
-    if not isinstance(places, dict) or not all(
-            isinstance(v, list) and len(v) == 2 and all(isinstance(c, (int, float)) for c in v)
-            for v in places.values()):
-        raise TextError("the scene must map names to [x, y] in metres", where=str(path),
-                        hint='write {"door": [3.0, 8.0], "Alice": [0.0, 6.0]}')
-    return {k: (float(v[0]), float(v[1])) for k, v in places.items()}
-
-
 def _map(args: argparse.Namespace) -> int:
     from ..text import MotionPrior, VerbMapper
     if args.tau <= 0:
@@ -114,6 +97,7 @@ def _map(args: argparse.Namespace) -> int:
 def _animate(args: argparse.Namespace) -> int:
     from ..synthesis import read_plan, write_plan
     from ..text.animate import animate_script
+    from ..text.staging import read_scene_file
     text = _read_script(args.file)
     library = _library(args.library)
     init = read_plan(args.init) if args.init else None
@@ -121,7 +105,7 @@ def _animate(args: argparse.Namespace) -> int:
     def progress(info: dict) -> None:
         print("progress: " + json.dumps(info, default=str), file=sys.stderr)
 
-    result = animate_script(text, library, grammar=args.grammar, scene=_read_scene(args.scene),
+    result = animate_script(text, library, grammar=args.grammar, scene=read_scene_file(args.scene) if args.scene else {},
                             seed=args.seed, time_limit=args.time_limit,
                             relabel_jumps=args.relabel_jumps, init=init, progress=progress,
                             name=(args.file.stem if args.file else "Script"))

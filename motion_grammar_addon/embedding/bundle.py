@@ -119,7 +119,9 @@ def load_model(path: Path | str | None = None) -> EmbeddingModel:
         meta = json.loads(blob["meta"])
     except Exception as exc:
         raise LibraryError(f"not an embedding model file ({exc.__class__.__name__})",
-                           where=str(path)) from exc
+                           where=str(path),
+                           hint="pass a .mgemb written by 'embed train', or leave out "
+                                "--model for the shipped SNU model") from exc
     if meta.get("format") != FORMAT:
         raise LibraryError(f"unsupported model format {meta.get('format')!r}",
                            where=str(path), hint=f"this version reads {FORMAT}; retrain")

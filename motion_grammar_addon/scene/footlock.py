@@ -2,7 +2,7 @@
 
 Stitching spreads a seam's pose difference over a few frames, which slides a foot that the
 capture had planted. Around every seam, the frames where a foot is planted in the unstitched
-clips (toe within 5 cm of the floor, toe moving < 2.5 cm per frame) get their ankle pinned to
+clips (toe within 7 cm of the floor, moving < 3.5 cm per frame) get their ankle pinned to
 where it was when the contact began, with an analytic two-bone IK on hip-knee-ankle (the
 knee stays in its plane, the foot keeps its world orientation). IK weights ramp in and out
 over ``RAMP`` frames so locking itself never pops.
@@ -15,8 +15,9 @@ import numpy as np
 from ..motion.rotations import quat_inv, quat_mul
 from ._quat import quat_nlerp
 from .kinematics import forward_positions, joint_index
-from .metrics import CONTACT_HEIGHT, SKATE_STEP
-
+LOCK_HEIGHT = 0.07    # m: a toe this low in the capture near a seam counts as (nearly) planted
+LOCK_STEP = 0.035     # m/frame: ... when it moves less than this (a bit looser than the skate
+                      # metric's 5 cm / 2.5 cm, so slow capture slides next to seams get pinned too)
 RAMP = 6      # frames over which a lock fades in before and out after a contact
 
 
@@ -77,7 +78,7 @@ def lock_feet(skeleton, root: np.ndarray, rot: np.ndarray, raw_positions: np.nda
         speed = np.zeros(frames)
         speed[1:] = np.linalg.norm(np.diff(toe_raw[:, :2], axis=0), axis=1)
         speed[0] = speed[1] if frames > 1 else 0.0
-        planted = (toe_raw[:, 2] < CONTACT_HEIGHT) & (speed < SKATE_STEP) & window
+        planted = (toe_raw[:, 2] < LOCK_HEIGHT) & (speed < LOCK_STEP) & window
         runs = [r for r in contact_runs(planted) if r[1] > r[0]]
         if not runs:
             continue

@@ -57,7 +57,7 @@ def build_plan(problem, features, players, *, seed: int, library_ref: str, terms
                             "clips": clips, "root_path": root_path})
         for a_idx, anchor in enumerate(spec.anchors):
             k = int(st.anchor_tok[a_idx])
-            if k < 0:
+            if k < 0 or anchor.kind == "feint":   # plan@1 event types only
                 continue
             frame = int(st.inst.event_frame[k])
             at = [_r(st.inst.event_pose[k, 0]), _r(st.inst.event_pose[k, 1])]
@@ -73,8 +73,6 @@ def build_plan(problem, features, players, *, seed: int, library_ref: str, terms
                 ev.update(type="screen", on=anchor.partner)
             elif anchor.kind == "push":
                 ev.update(type="push", by=anchor.partner)
-            else:
-                ev.update(type=anchor.kind)
             events.append(ev)
     events.sort(key=lambda e: (e["frame"], e["player"]))
     plan = {"format": FORMAT, "diagram": problem.diagram_json, "library": library_ref,

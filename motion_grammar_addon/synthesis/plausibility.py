@@ -110,6 +110,9 @@ class SegmentFactor:
                 end = float(gaps[reach])
                 b = int(frames[reach])
                 pos = pos[:reach + 1]
+                # blame the clips that lead there, not those that come after
+                hi = min(hi, int(np.searchsorted(st.inst.start, b, side="right")) + 1)
+                hi = max(hi, lo + 1) if st.n > lo else hi
             else:
                 end = float(np.hypot(*(st.inst.pose_at([b])[0, :2] - seg.path[-1])))
             dist, _ = polyline_project(pos, seg.path, seg.cum)
@@ -349,10 +352,9 @@ class DefenderFactor:
     offense: tuple[int, ...] = ()     # a defender with a drawn path guards the nearest of these
     name: str = "defense"
 
-    @property
-    def players(self):
-        return (self.defender, self.opponent) + tuple(o for o in self.offense
-                                                      if o != self.opponent)
+    def __post_init__(self) -> None:
+        self.players = (self.defender, self.opponent) + tuple(o for o in self.offense
+                                                              if o != self.opponent)
 
     def _opponent_at(self, players, frames):
         if not self.offense:
@@ -468,9 +470,9 @@ class OrderFactor:
     owners: dict
     name: str = "order"
 
-    @property
-    def players(self):
-        return tuple(sorted({p for el in (self.before, self.after) for p, _ in self.owners[el]}))
+    def __post_init__(self) -> None:
+        self.players = tuple(sorted({p for el in (self.before, self.after)
+                                     for p, _ in self.owners[el]}))
 
     def _span(self, ctx, players, el) -> tuple[int, int] | None:
         lo, hi = None, None
@@ -486,15 +488,15 @@ class OrderFactor:
                 # in a segment of several moves, when the root passes closest to its end
                 if not st.anchors_ok(min(where + 1, st.anchor_tok.shape[0])):
                     return None
+                # (arrival: the first frame within 0.25 m of the closest approach to the
+                # element's end; a receiver may then wait there for the ball)
                 a, b = st.segment_frames(where)
-                seg = ctx.problem.players[p].segments[where]
-                trailing = where >= st.anchor_tok.shape[0]
-                if trailing or (len(seg.elements) > 1 and seg.elements[-1] != el):
-                    end_pt = np.asarray(ctx.problem.element_end[el])
+                end_pt = ctx.problem.element_end.get(el)
+                if end_pt is not None:
                     frames = np.arange(a, b + 1, 2)
                     pos = st.inst.pose_at(frames)[:, :2]
-                    b = int(frames[np.argmin(np.hypot(pos[:, 0] - end_pt[0],
-                                                      pos[:, 1] - end_pt[1]))])
+                    gap = np.hypot(pos[:, 0] - end_pt[0], pos[:, 1] - end_pt[1])
+                    b = int(frames[np.argmax(gap <= gap.min() + 0.25)])
                 a = b
             lo = a if lo is None else min(lo, a)
             hi = b if hi is None else max(hi, b)

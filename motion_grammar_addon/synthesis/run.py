@@ -49,6 +49,9 @@ class SynthesisResult:
                 "seconds": round(self.seconds, 3), "neg_log_p": round(self.neg_log_p, 4)}
 
 
+WARM_ROUNDS = 3   # in-process rounds (3 outer iterations each) before starting chain processes
+
+
 def library_features(library) -> LibraryFeatures:
     """Per-terminal feature arrays of a library (about 30 ms for the SNU library)."""
     return LibraryFeatures(library)
@@ -96,6 +99,9 @@ def _bootstrap_player(ctx, grammar, players, i, rng):
                          hint="add clips of those terminals to the library")
 
 
+RUN_PATH_LENGTH = 3.0   # m: drawn paths at least this long start as runs
+
+
 def grow_paths(ctx, grammar, chain_rep: frozenset, players: list, i: int, rng):
     """Greedy start for long drawn paths: duplicate a locomotion token of each path segment
     until its clips cover the path length (bootstrap strings are the shortest valid ones)."""
@@ -106,6 +112,23 @@ def grow_paths(ctx, grammar, chain_rep: frozenset, players: list, i: int, rng):
     for j, seg in enumerate(spec.segments):
         if seg.path is None:
             continue
+        if seg.cum[-1] >= RUN_PATH_LENGTH and feats.has("run"):
+            # a long drawn path is run, not walked (the start is only a start: Q_S and the
+            # list jumps may still change it)
+            lo, hi = st.segment_tokens(j)
+            tokens = tuple("run" if (lo <= k < hi and t == "walk") else t
+                           for k, t in enumerate(st.tokens))
+            if tokens != st.tokens:
+                tree = grammar.parse(list(tokens), spec.start_symbol)
+                if tree is not None:
+                    clips = st.clips.copy()
+                    run_table = feats.table("run")
+                    for k in range(lo, hi):
+                        if st.tokens[k] == "walk":
+                            clips[k] = run_table.index[int(rng.integers(run_table.size))]
+                    st = make_player_state(spec, feats, tree, tokens, clips, st.g_user,
+                                           ctx.problem)
+                    players[i] = st
         for _ in range(40):
             if j < st.anchor_tok.shape[0] and st.anchor_tok[j] < 0:
                 break
@@ -246,7 +269,7 @@ def synthesize(diagram, library, grammar="basketball", *, seed: int = 0,
     # a short in-process warm-up: enough for most incremental updates
     warm_rounds = 0
     history = []
-    while warm_rounds < (4 if reused else 1):
+    while warm_rounds < WARM_ROUNDS:
         cold.run(3, should_stop=(lambda: cancel is not None and cancel.cancelled))
         warm_rounds += 1
         history.append((time.perf_counter() - started, cold.best_key[1], cold.best_key[0]))

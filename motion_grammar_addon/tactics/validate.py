@@ -114,7 +114,10 @@ def _read_players(raw: Any, problems: list[str]) -> list[Player]:
             players.append(Player(id=pid, team=team, at=at,
                                   facing=float(facing) if facing is not None else None,
                                   marks=marks))
-    teams = {p.id: p.team for p in players}
+    # Declared ids, valid or not: a defender marking a player whose own entry is rejected
+    # (off the court, bad 'at') must not get a second, misleading "not a player" problem.
+    teams = {item["id"]: item.get("team") for item in raw
+             if isinstance(item, dict) and isinstance(item.get("id"), str)}
     for p in players:
         if p.marks is not None and teams.get(p.marks) != "offense":
             what = "is not an offensive player" if p.marks in teams else "is not a player"

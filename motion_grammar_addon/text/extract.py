@@ -121,8 +121,13 @@ def _read_sentence(sent: Any, s_index: int, state: _State, known: set[str]) -> N
             state.problems.append(Problem(s_index, t.text,
                                           "tagged as a noun by the parser; read as a verb"))
     if not verbs:
-        state.problems.append(Problem(s_index, "", f"no verb found in '{sent.text.strip()}'; "
-                                      "nothing is animated for it"))
+        root = sent.root
+        word = root.text if root.pos_ in {"NOUN", "PROPN"} and root.tag_ in {"NNS", "NNP"} \
+            else ""
+        read_as = f" (the parser read '{word}' as a noun; reword it, e.g. a simpler verb)" \
+            if word else ""
+        state.problems.append(Problem(s_index, word, f"no verb found in '{sent.text.strip()}'"
+                                      f"{read_as}; nothing is animated for it"))
         return
     action_ids = {v.i for v in verbs}
     order = _verb_order(verbs, action_ids)
@@ -192,11 +197,14 @@ def _is_verbish_noun(token: Any, known: set[str]) -> bool:
         return False
     if _verbish_lemma(token.text) is None or token.text in known or PLAYER_ID.match(token.text):
         return False
-    if any(c.dep_ == "det" for c in token.children):
-        return False
     prev = token.nbor(-1) if token.i > token.sent.start else None
+    # "the shoots" is a noun; in "The guard shoots" the parser hangs the subject's "The" on
+    # the verb, so a determiner counts only when no character stands between it and the word.
+    prev_name = _name_of(prev, known) if prev is not None else None
+    if any(c.dep_ == "det" and (prev_name is None or c.i > prev.i) for c in token.children):
+        return False
     return prev is not None and (prev.lower_ in {"and", "then", ","} or
-                                 _name_of(prev, known) is not None or
+                                 prev_name is not None or
                                  prev.lower_ in SUBJECT_PRONOUNS | GROUP_PRONOUNS | {"who"})
 
 

@@ -68,6 +68,27 @@ def landmarks(side: float) -> dict[str, tuple[float, float]]:
     }
 
 
+def read_scene_file(path) -> dict[str, tuple[float, float]]:
+    """Named places and character start spots from a JSON file: ``{"door": [3.0, 8.0]}``
+    (or ``{"places": {...}}``), court coordinates in metres."""
+    import json
+    from pathlib import Path
+
+    from ..errors import TextError
+    hint = 'write {"door": [3.0, 8.0], "Alice": [0.0, 6.0]}'
+    try:
+        data = json.loads(Path(path).read_text(encoding="utf-8"))
+    except (OSError, json.JSONDecodeError) as exc:
+        raise TextError(f"cannot read the scene: {exc}", where=str(path), hint=hint) from exc
+    places = data.get("places", data) if isinstance(data, dict) else None
+    if not isinstance(places, dict) or not all(
+            isinstance(v, list) and len(v) == 2 and all(isinstance(c, (int, float)) for c in v)
+            for v in places.values()):
+        raise TextError("the scene must map names to [x, y] in metres", where=str(path),
+                        hint=hint)
+    return {k: (float(v[0]), float(v[1])) for k, v in places.items()}
+
+
 def canonical_place(name: str) -> str:
     """"the free-throw line" -> "free throw line", "three-point line" -> "three point line"."""
     return re.sub(r"[\s\-]+", " ", name.lower().replace("the ", "")).strip()

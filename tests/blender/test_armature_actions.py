@@ -50,6 +50,9 @@ def test_action_is_slotted_with_bulk_keys(mocap_files, engine, mg):
     assert all(len(fc.keyframe_points) == 60 for fc in curves)
     assert tuple(action.frame_range) == (10.0, 69.0)
     assert {kp.interpolation for kp in curves[0].keyframe_points} == {'LINEAR'}
+    # one channel group per bone, every curve in its bone's group
+    for fc in curves:
+        assert fc.group is not None and f'pose.bones["{fc.group.name}"]' in fc.data_path
     # slot fits an NLA strip on the rig (needs an evaluated rig: build_armature updated it)
     ad = rig.animation_data_create()
     strip = ad.nla_tracks.new().strips.new("snu60", 10, action)

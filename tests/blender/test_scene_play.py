@@ -261,3 +261,19 @@ def test_modal_poll_reports_progress_then_applies(addon, mg, library):
     assert not _rigs()                                  # nothing applied while running
     summary = ops.apply_result(bpy.context, job)        # the main-thread apply step
     assert "players" in summary and set(_rigs()) == {p.id for p in diagram.players}
+
+
+def test_synthesize_from_the_sketch_of_the_sample_blend(addon, mg):
+    """The viewport road: the Tactics Grease Pencil sketch of the shipped sample .blend."""
+    sample = REPO / "sample_blends" / "pass_and_shoot.blend"
+    if not sample.is_file():
+        pytest.skip("sample_blends/pass_and_shoot.blend not built (run sample_blends/make_sample.py)")
+    bpy.ops.wm.open_mainfile(filepath=str(sample))
+    props = bpy.context.scene.mg_synthesis
+    props.source = 'SKETCH'
+    props.time_limit, props.chains = 1.5, 1
+    assert bpy.ops.motion_grammar.synthesize() == {'FINISHED'}
+    plan = mg("blender_io.nla").stored_plan(bpy.context.scene)
+    assert {p["id"] for p in plan["players"]} == set(_rigs())
+    assert bpy.context.scene.camera.name == "MG Play Camera"   # the court camera was replaced
+    bpy.ops.wm.read_homefile(use_empty=True)
