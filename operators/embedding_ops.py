@@ -45,6 +45,7 @@ from ..blender_io import library_store
 from ..blender_io.jobs import Job, JobCancelled
 from ..motion_grammar_addon.errors import LibraryError, MotionGrammarError
 from ..motion_grammar_addon.library.terminals import BASKETBALL_TERMINALS
+from ._common import CancelJobOperator, JobOperator, StatusProgress, report_error
 
 log = logging.getLogger(__name__)
 
@@ -635,15 +636,6 @@ def training_sources(scene, folder: str = "", work_dir: Path | None = None) -> l
 
 
 # ====================================================================== operators
-def _report_error(op, exc: BaseException) -> None:
-    op.report({'ERROR'}, str(exc))
-
-
-def _redraw(context) -> None:
-    for area in (context.screen.areas if context.screen else []):
-        area.tag_redraw()
-
-
 def show_progress(props, job: TrainingJob) -> str:
     """Copy the job's latest progress into the panel's properties (main thread); returns the
     status-bar line (stage, epoch, loss, elapsed)."""
@@ -659,21 +651,18 @@ def show_progress(props, job: TrainingJob) -> str:
     return text + f", {p.elapsed:.0f} s"
 
 
-class MOTIONGRAMMAR_OT_train_embedding(bpy.types.Operator):
+class MOTIONGRAMMAR_OT_train_embedding(JobOperator, bpy.types.Operator):
     """Train the motion embedding on the library's source takes (or a folder), in the background"""
 
     bl_idname = "motion_grammar.train_embedding"
     bl_label = "Train Embedding"
     bl_options = {'REGISTER', 'UNDO'}     # one undo step that records the new model path
-
-    @classmethod
-    def poll(cls, context):
-        return context.scene is not None and not settings(context).running
-
-    def _status(self, context, text: str | None) -> None:
-        if context.workspace is not None:
-            context.workspace.status_text_set(text)
-        _redraw(context)
+    job_settings = staticmethod(settings)
+    timer_interval = 0.25
+    starting_status = "Embedding: starting (Esc to cancel)"
+    show_progress_bar = True
+    consume_esc = True                    # Esc is ours while training
+    early_poll_after_cancel = False
 
     def _start(self, context) -> TrainingJob | None:
         from ..motion_grammar_addon.embedding.torch_support import import_torch
@@ -685,7 +674,7 @@ class MOTIONGRAMMAR_OT_train_embedding(bpy.types.Operator):
         except MotionGrammarError as exc:
             if work_dir is not None:
                 shutil.rmtree(work_dir, ignore_errors=True)
-            _report_error(self, exc)
+            report_error(self.report, exc)
             props.status = f"Failed: {exc}"
             return None
         out = Path(bpy.path.abspath(props.train_out)) if props.train_out \
@@ -713,7 +702,7 @@ class MOTIONGRAMMAR_OT_train_embedding(bpy.types.Operator):
         props.running = False
         job.cleanup()
         show_progress(settings(context), job)
-        self._status(context, None)
+        self._set_status(context, None)
         if job.state != "done":
             job.discard()
             if job.state == "cancelled":
@@ -721,7 +710,7 @@ class MOTIONGRAMMAR_OT_train_embedding(bpy.types.Operator):
                 self.report({'WARNING'}, props.status)
             else:
                 props.status = f"Failed: {job.error}"
-                _report_error(self, job.error)
+                report_error(self.report, job.error)
                 if not isinstance(job.error, MotionGrammarError):
                     log.error("embedding training failed", exc_info=job.error)
             return {'CANCELLED'}
@@ -740,46 +729,13 @@ class MOTIONGRAMMAR_OT_train_embedding(bpy.types.Operator):
         self.report({'INFO'}, props.status)
         return {'FINISHED'}
 
-    def execute(self, context):          # background mode, scripts: run and wait
-        job = self._start(context)
-        if job is None:
-            return {'CANCELLED'}
-        job.wait()
-        return self._finish(context, job)
-
-    def invoke(self, context, event):
-        if bpy.app.background or context.window is None:
-            return self.execute(context)
-        job = self._start(context)
-        if job is None:
-            return {'CANCELLED'}
-        self._job = job
-        wm = context.window_manager
-        wm.progress_begin(0.0, 1.0)
-        self._timer = wm.event_timer_add(0.25, window=context.window)
-        wm.modal_handler_add(self)
-        self._status(context, "Embedding: starting (Esc to cancel)")
-        return {'RUNNING_MODAL'}
-
-    def modal(self, context, event):
-        job: TrainingJob = self._job
-        if event.type == 'ESC' or settings(context).cancel_requested:
-            job.cancel()
-            if event.type == 'ESC':
-                return {'RUNNING_MODAL'}          # Esc is ours while training
-        if event.type != 'TIMER':
-            return {'PASS_THROUGH'}
+    def _poll_job(self, context, job: TrainingJob) -> tuple[str, str]:
         state = job.poll()
         text = show_progress(settings(context), job)
-        wm = context.window_manager
-        wm.progress_update(job.progress.fraction)
-        if state == "running":
-            self._status(context, text + (" (cancelling...)" if job.cancel_requested
-                                          else " (Esc to cancel)"))
-            return {'RUNNING_MODAL'}
-        wm.event_timer_remove(self._timer)
-        wm.progress_end()
-        return self._finish(context, job)
+        return state, text + (" (cancelling...)" if job.cancel_requested else " (Esc to cancel)")
+
+    def _progress_fraction(self, job: TrainingJob) -> float:
+        return job.progress.fraction
 
     def cancel(self, context):          # Blender ends the modal (file load, quit)
         job = getattr(self, "_job", None)
@@ -795,19 +751,12 @@ class MOTIONGRAMMAR_OT_train_embedding(bpy.types.Operator):
         settings(context).running = False
 
 
-class MOTIONGRAMMAR_OT_cancel_embedding(bpy.types.Operator):
+class MOTIONGRAMMAR_OT_cancel_embedding(CancelJobOperator, bpy.types.Operator):
     """Stop the running embedding training; no model is saved"""
 
     bl_idname = "motion_grammar.cancel_embedding"
     bl_label = "Cancel Training"
-
-    @classmethod
-    def poll(cls, context):
-        return context.scene is not None and settings(context).running
-
-    def execute(self, context):
-        settings(context).cancel_requested = True
-        return {'FINISHED'}
+    job_settings = staticmethod(settings)
 
 
 class MOTIONGRAMMAR_OT_discover_clips(bpy.types.Operator, ImportHelper):
@@ -850,8 +799,7 @@ class MOTIONGRAMMAR_OT_discover_clips(bpy.types.Operator, ImportHelper):
         try:
             proposals = propose_clips(path, model, props.min_length)
         except MotionGrammarError as exc:
-            _report_error(self, exc)
-            return {'CANCELLED'}
+            return report_error(self.report, exc)
         scene = context.scene
         obj = find_take(scene, path)
         try:
@@ -860,8 +808,7 @@ class MOTIONGRAMMAR_OT_discover_clips(bpy.types.Operator, ImportHelper):
             frame_start = int(obj.get(TAKE_FRAME_START_PROP, TAKE_FRAME_START))
             show_proposals(scene, obj, proposals, frame_start)
         except MotionGrammarError as exc:
-            _report_error(self, exc)
-            return {'CANCELLED'}
+            return report_error(self.report, exc)
         if context.view_layer.objects.get(obj.name) is not None:
             context.view_layer.objects.active = obj
         self.report({'INFO'}, f"{len(proposals.clips)} clip(s) proposed in {path.name}")
@@ -905,16 +852,13 @@ class MOTIONGRAMMAR_OT_add_discovered(bpy.types.Operator):
             item.state == 'ACCEPTED' for item in settings(context).proposals)
 
     def execute(self, context):
-        wm = context.window_manager
-        wm.progress_begin(0.0, 1.0)
+        progress = StatusProgress(context, "add clips")
         try:
-            asked, _new_rows, report = add_accepted(
-                context.scene, progress=lambda f, what: wm.progress_update(max(0.0, min(1.0, f))))
+            asked, _new_rows, report = add_accepted(context.scene, progress=progress)
         except MotionGrammarError as exc:
-            _report_error(self, exc)
-            return {'CANCELLED'}
+            return report_error(self.report, exc)
         finally:
-            wm.progress_end()
+            progress.end()
         if report is None:
             self.report({'INFO'}, "no new accepted clips: the accepted ones are already in "
                                   "the library")

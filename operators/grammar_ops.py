@@ -16,6 +16,7 @@ import bpy
 from bpy.props import BoolProperty, CollectionProperty, IntProperty, PointerProperty, StringProperty
 
 from ..motion_grammar_addon.errors import MotionGrammarError
+from ._common import report_error
 
 log = logging.getLogger(__name__)
 
@@ -223,59 +224,58 @@ def _armature(context):
     return obj if obj is not None and obj.type == 'ARMATURE' else None
 
 
-class MOTIONGRAMMAR_OT_validate_sequence(bpy.types.Operator):
+class _ArmatureOperator:
+    """Mixin: an operator on the active armature's strip sequence."""
+
+    @classmethod
+    def poll(cls, context):
+        return _armature(context) is not None
+
+
+class _CheckOperator(_ArmatureOperator):
+    """Mixin: diagnose the active armature's strip sequence (stored in the scene's grammar
+    props, which the panel shows), then ``_tell`` the user the outcome."""
+
+    def _tell(self, obj, report, tokens, gp) -> None:
+        raise NotImplementedError
+
+    def execute(self, context):
+        obj = _armature(context)
+        try:
+            report, tokens, _start = check_object(context.scene, obj)
+        except MotionGrammarError as exc:
+            return report_error(self.report, exc)
+        self._tell(obj, report, tokens, props(context.scene))
+        return {'FINISHED'}
+
+
+class MOTIONGRAMMAR_OT_validate_sequence(_CheckOperator, bpy.types.Operator):
     """Check whether the active armature's NLA strip sequence parses in the grammar, and where
     it breaks (the breaking strip is selected)"""
 
     bl_idname = "motion_grammar.validate_sequence"
     bl_label = "Validate Sequence"
 
-    @classmethod
-    def poll(cls, context):
-        return _armature(context) is not None
-
-    def execute(self, context):
-        obj = _armature(context)
-        try:
-            report, tokens, start = check_object(context.scene, obj)
-        except MotionGrammarError as exc:
-            self.report({'ERROR'}, str(exc))
-            return {'CANCELLED'}
-        if report.valid:
-            self.report({'INFO'}, f"{obj.name}: {props(context.scene).message}")
-        else:
-            self.report({'WARNING'}, f"{obj.name}: {props(context.scene).message}")
-        return {'FINISHED'}
+    def _tell(self, obj, report, tokens, gp) -> None:
+        self.report({'INFO'} if report.valid else {'WARNING'}, f"{obj.name}: {gp.message}")
 
 
-class MOTIONGRAMMAR_OT_suggest_next(bpy.types.Operator):
+class MOTIONGRAMMAR_OT_suggest_next(_CheckOperator, bpy.types.Operator):
     """List the actions that may follow the active armature's strip sequence"""
 
     bl_idname = "motion_grammar.suggest_next"
     bl_label = "Suggest Next Action"
 
-    @classmethod
-    def poll(cls, context):
-        return _armature(context) is not None
-
-    def execute(self, context):
-        obj = _armature(context)
-        try:
-            report, tokens, start = check_object(context.scene, obj)
-        except MotionGrammarError as exc:
-            self.report({'ERROR'}, str(exc))
-            return {'CANCELLED'}
-        gp = props(context.scene)
+    def _tell(self, obj, report, tokens, gp) -> None:
         if report.fail_index is not None and report.fail_index < len(tokens):
             self.report({'WARNING'}, f"{obj.name}: nothing can follow: {gp.message}")
         else:
             names = ", ".join(s.name for s in gp.suggestions) or "nothing"
             done = " (already complete)" if gp.complete else ""
             self.report({'INFO'}, f"{obj.name}{done}: next can be {names}")
-        return {'FINISHED'}
 
 
-class MOTIONGRAMMAR_OT_append_action(bpy.types.Operator):
+class MOTIONGRAMMAR_OT_append_action(_ArmatureOperator, bpy.types.Operator):
     """Append a library clip of this terminal after the last strip of the active armature"""
 
     bl_idname = "motion_grammar.append_action"
@@ -284,10 +284,6 @@ class MOTIONGRAMMAR_OT_append_action(bpy.types.Operator):
 
     terminal: StringProperty(name="Terminal")
     clip_id: StringProperty(name="Clip", description="Library clip id (empty: pick one)")
-
-    @classmethod
-    def poll(cls, context):
-        return _armature(context) is not None
 
     def execute(self, context):
         obj = _armature(context)
@@ -301,8 +297,7 @@ class MOTIONGRAMMAR_OT_append_action(bpy.types.Operator):
             strip, placed = append_clip(context.scene, obj, terminal, self.clip_id.strip())
             report, _, _ = check_object(context.scene, obj)
         except MotionGrammarError as exc:
-            self.report({'ERROR'}, str(exc))
-            return {'CANCELLED'}
+            return report_error(self.report, exc)
         level = 'INFO' if report.valid or report.fail_index == len(report.tokens) else 'WARNING'
         where = "continuing from the previous strip" if placed else "at its capture location"
         self.report({level}, f"appended {strip.name} at frame {int(strip.frame_start)} "

@@ -17,6 +17,7 @@ from bpy_extras.io_utils import ImportHelper
 
 from ..blender_io import library_store
 from ..motion_grammar_addon.errors import MotionGrammarError
+from ._common import StatusProgress, report_error
 
 log = logging.getLogger(__name__)
 
@@ -29,24 +30,16 @@ _UNITS = [
 ]
 
 
-class _Progress:
-    """Status-bar progress (window_manager.progress_*) that always ends."""
-
-    def __init__(self, context) -> None:
-        self.wm = context.window_manager
-        self.wm.progress_begin(0.0, 1.0)
-
-    def __call__(self, fraction: float, what: str) -> None:
-        self.wm.progress_update(max(0.0, min(1.0, fraction)))
-        log.debug("import %3.0f%% %s", 100 * fraction, what)
-
-    def end(self) -> None:
-        self.wm.progress_end()
-
-
-def _report_error(op, exc: MotionGrammarError) -> set[str]:
-    op.report({'ERROR'}, str(exc))
-    return {'CANCELLED'}
+def _run_import(op, context, work) -> set[str]:
+    """Run one ``library_store`` step ``work(progress)`` with status-bar progress; report its
+    ``ImportReport`` message, or the error (the scene is left as the step left it)."""
+    with StatusProgress(context) as progress:
+        try:
+            report = work(progress)
+        except MotionGrammarError as exc:
+            return report_error(op.report, exc)
+    op.report({'INFO'}, report.message())
+    return {'FINISHED'}
 
 
 class MOTIONGRAMMAR_OT_import_bvh(bpy.types.Operator, ImportHelper):
@@ -107,16 +100,8 @@ class MOTIONGRAMMAR_OT_import_bvh(bpy.types.Operator, ImportHelper):
         if missing:
             self.report({'ERROR'}, f"{missing[0]}: not found (check the path)")
             return {'CANCELLED'}
-        progress = _Progress(context)
-        try:
-            report = library_store.import_sources(context.scene, entries, units=self.units,
-                                                  progress=progress)
-        except MotionGrammarError as exc:
-            return _report_error(self, exc)
-        finally:
-            progress.end()
-        self.report({'INFO'}, report.message())
-        return {'FINISHED'}
+        return _run_import(self, context, lambda progress: library_store.import_sources(
+            context.scene, entries, units=self.units, progress=progress))
 
     def draw(self, context):
         layout = self.layout
@@ -148,15 +133,8 @@ class MOTIONGRAMMAR_OT_load_library(bpy.types.Operator, ImportHelper):
         from ..motion_grammar_addon.library import default_library_path
 
         path = Path(bpy.path.abspath(self.filepath)) if self.filepath else default_library_path()
-        progress = _Progress(context)
-        try:
-            report = library_store.load_library_file(context.scene, path, progress)
-        except MotionGrammarError as exc:
-            return _report_error(self, exc)
-        finally:
-            progress.end()
-        self.report({'INFO'}, report.message())
-        return {'FINISHED'}
+        return _run_import(self, context, lambda progress: library_store.load_library_file(
+            context.scene, path, progress))
 
 
 class MOTIONGRAMMAR_OT_preview_clip(bpy.types.Operator):
@@ -178,7 +156,7 @@ class MOTIONGRAMMAR_OT_preview_clip(bpy.types.Operator):
         try:
             library_store.preview_clip(context.scene, index)
         except MotionGrammarError as exc:
-            return _report_error(self, exc)
+            return report_error(self.report, exc)
         self.report({'INFO'}, f"previewing {lib_props.clips[index].name}")
         return {'FINISHED'}
 
@@ -205,15 +183,8 @@ class MOTIONGRAMMAR_OT_rebuild_library(bpy.types.Operator):
     bl_options = {'REGISTER', 'UNDO'}
 
     def execute(self, context):
-        progress = _Progress(context)
-        try:
-            report = library_store.rebuild(context.scene, progress)
-        except MotionGrammarError as exc:
-            return _report_error(self, exc)
-        finally:
-            progress.end()
-        self.report({'INFO'}, report.message())
-        return {'FINISHED'}
+        return _run_import(self, context,
+                           lambda progress: library_store.rebuild(context.scene, progress))
 
 
 class MOTIONGRAMMAR_OT_clear_library(bpy.types.Operator):

@@ -4,10 +4,11 @@ Parse reads the script on the main thread with the engine's ``text.extract_scrip
 a JSON report (chains per character, problems per sentence, which named places were found in
 the scene) that the panel draws. Animate script snapshots the scene's object positions on the
 main thread, then runs the engine's ``text.animate_script`` in a worker thread that never
-touches bpy (H's ``SynthesisJob`` machinery, with the worker's run replaced), polls it from a
-modal timer (progress in the status bar and the panel, Esc or Cancel stops it) and applies the
-plan on the main thread with H's ``nla.apply_plan`` in the operator's one undo step; a failed
-or cancelled run changes nothing. In background mode ``execute`` runs the same job and waits.
+touches bpy (H's ``SynthesisJob``, a ``blender_io.jobs.Job``, with the worker's run replaced),
+polls it from a modal timer (``operators._common.JobOperator``: progress in the status bar and
+the panel, Esc or Cancel stops it) and applies the plan on the main thread with H's
+``nla.apply_plan`` in the operator's one undo step; a failed or cancelled run changes nothing.
+In background mode ``execute`` runs the same job and waits.
 
 The last plan of each script is stored on its Text datablock (``mg_script_plan``), so editing
 the text and animating again passes it as ``init=`` (an incremental update that keeps what
@@ -31,6 +32,8 @@ from ..blender_io import nla
 from ..blender_io import play as play_mod
 from ..blender_io.synthesis_job import SynthesisJob
 from ..motion_grammar_addon.errors import MissingDependencyError, MotionGrammarError
+from . import synthesis_ops
+from ._common import CancelJobOperator, JobOperator, report_error
 
 log = logging.getLogger(__name__)
 
@@ -301,19 +304,15 @@ def _script_text(props) -> str:
 def _library(context):
     # TODO(H): synthesis_ops._library is private; the Script panel uses the same library choice
     # as the Synthesis panel (its Library file, else the scene's library, else the shipped one).
-    from . import synthesis_ops
     return synthesis_ops._library(context, synthesis_ops.settings(context))
 
 
 def _report_error(report, props, exc: BaseException) -> None:
-    """``report`` is an operator's ``report`` (or any callable(types, message))."""
-    problems = getattr(exc, "problems", None) or []
-    hint = getattr(exc, "hint", None)
-    report({'ERROR'}, str(exc))
-    for p in problems:
-        report({'ERROR'}, str(p))
+    """``report`` is an operator's ``report`` (or any callable(types, message)); the panel
+    keeps the failure (and, for a missing package, how to add it)."""
+    report_error(report, exc)
     if isinstance(exc, MissingDependencyError):
-        props.missing_hint = f"{exc.message}: {hint}"
+        props.missing_hint = f"{exc.message}: {exc.hint}"
     props.status = f"Failed: {exc}"
 
 
@@ -360,13 +359,9 @@ def apply_outcome(context, outcome: ScriptOutcome, inputs: ScriptInputs) -> str:
 
 def sync_progress(props, job: ScriptJob) -> None:
     """Copy the job's latest progress into the panel's properties (main thread)."""
-    p = job.progress
-    props.iteration = p.iteration
-    props.elapsed = p.elapsed
-    if p.best_neg_log_p is not None:
-        props.best_neg_log_p = p.best_neg_log_p
-    if "stage" in p.extra:
-        props.stage = str(p.extra["stage"])
+    synthesis_ops.copy_progress(job, props)
+    if "stage" in job.progress.extra:
+        props.stage = str(job.progress.extra["stage"])
 
 
 def finish_job(context, job: ScriptJob, report) -> set[str]:
@@ -475,23 +470,15 @@ class MOTIONGRAMMAR_OT_script_parse(bpy.types.Operator):
         return {'FINISHED'}
 
 
-class MOTIONGRAMMAR_OT_script_animate(bpy.types.Operator):
+class MOTIONGRAMMAR_OT_script_animate(JobOperator, bpy.types.Operator):
     """Animate the script: characters act it out with clips of the action library (Esc
     cancels; animating again after an edit starts from the last result)"""
 
     bl_idname = "motion_grammar.script_animate"
     bl_label = "Animate script"
     bl_options = {'REGISTER', 'UNDO'}
-
-    @classmethod
-    def poll(cls, context):
-        return context.scene is not None and not settings(context).running
-
-    def _set_status(self, context, text: str | None) -> None:
-        if context.workspace is not None:
-            context.workspace.status_text_set(text)
-        for area in (context.screen.areas if context.screen else []):
-            area.tag_redraw()
+    job_settings = staticmethod(settings)
+    starting_status = "Motion Grammar: reading the script... (Esc to cancel)"
 
     def _start(self, context) -> ScriptJob | None:
         props = settings(context)
@@ -500,70 +487,31 @@ class MOTIONGRAMMAR_OT_script_animate(bpy.types.Operator):
         except MotionGrammarError as exc:
             _report_error(self.report, props, exc)
             return None
-        props.cancel_requested = False
-        props.iteration, props.elapsed, props.best_neg_log_p = 0, 0.0, 0.0
+        synthesis_ops.reset_progress(props)
         props.stage = "starting"
         props.status = ""
         job = ScriptJob(inputs).start()
         props.running = True
         return job
 
+    def _poll_job(self, context, job: ScriptJob) -> tuple[str, str]:
+        props = settings(context)
+        state = job.poll()
+        sync_progress(props, job)
+        return state, (f"Motion Grammar: {props.stage}, iteration {props.iteration}, "
+                       f"{props.elapsed:.1f} s (Esc to cancel)")
+
     def _finish(self, context, job: ScriptJob) -> set[str]:
         self._set_status(context, None)
         return finish_job(context, job, self.report)
 
-    # background mode, scripts and Python calls: run and wait
-    def execute(self, context):
-        job = self._start(context)
-        if job is None:
-            return {'CANCELLED'}
-        job.wait()
-        return self._finish(context, job)
 
-    # interactive: worker thread + modal timer
-    def invoke(self, context, event):
-        if bpy.app.background or context.window is None:
-            return self.execute(context)
-        job = self._start(context)
-        if job is None:
-            return {'CANCELLED'}
-        self._job = job
-        wm = context.window_manager
-        self._timer = wm.event_timer_add(0.2, window=context.window)
-        wm.modal_handler_add(self)
-        self._set_status(context, "Motion Grammar: reading the script... (Esc to cancel)")
-        return {'RUNNING_MODAL'}
-
-    def modal(self, context, event):
-        job: ScriptJob = self._job
-        props = settings(context)
-        if event.type == 'ESC' or props.cancel_requested:
-            job.cancel()
-        if event.type != 'TIMER' and not job.cancel_token.cancelled:
-            return {'PASS_THROUGH'}
-        state = job.poll()
-        sync_progress(props, job)
-        if state == "running":
-            self._set_status(context, f"Motion Grammar: {props.stage}, iteration "
-                                      f"{props.iteration}, {props.elapsed:.1f} s (Esc to cancel)")
-            return {'RUNNING_MODAL'}
-        context.window_manager.event_timer_remove(self._timer)
-        return self._finish(context, job)
-
-
-class MOTIONGRAMMAR_OT_script_cancel(bpy.types.Operator):
+class MOTIONGRAMMAR_OT_script_cancel(CancelJobOperator, bpy.types.Operator):
     """Stop the running script animation; the scene stays as it was"""
 
     bl_idname = "motion_grammar.script_cancel"
     bl_label = "Cancel script animation"
-
-    @classmethod
-    def poll(cls, context):
-        return context.scene is not None and settings(context).running
-
-    def execute(self, context):
-        settings(context).cancel_requested = True
-        return {'FINISHED'}
+    job_settings = staticmethod(settings)
 
 
 classes = (MOTIONGRAMMAR_PG_script, MOTIONGRAMMAR_OT_script_new, MOTIONGRAMMAR_OT_script_paste,

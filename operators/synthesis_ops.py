@@ -5,7 +5,8 @@ the main thread, runs F's ``synthesize`` in a worker thread (``blender_io.synthe
 which never touches bpy) and polls it from a modal timer: progress goes to the status bar and
 the panel, Esc or the panel's Cancel button stops it. The result is applied on the main thread
 in the operator's one undo step; a failed or cancelled run changes nothing. In background mode
-(no event loop, no timers) ``execute`` runs the same job and waits for it.
+(no event loop, no timers) ``execute`` runs the same job and waits for it (``operators._common
+.JobOperator``).
 
 Update re-synthesises from the plan stored in the scene by the last run (``init=``), so an edit
 of the sketch keeps what still fits.
@@ -21,6 +22,7 @@ import bpy
 from ..blender_io import nla, play as play_mod, render
 from ..blender_io.synthesis_job import JobInputs, SynthesisJob
 from ..motion_grammar_addon.errors import MotionGrammarError
+from ._common import CancelJobOperator, JobOperator, report_error, set_status_bar
 
 log = logging.getLogger(__name__)
 
@@ -118,6 +120,21 @@ def apply_result(context, job: SynthesisJob) -> str:
             f"{'feasible' if result.feasible else f'{len(result.violations)} violation(s)'}")
 
 
+def reset_progress(props) -> None:
+    """A new run: no cancel request, no iterations yet (panel properties)."""
+    props.cancel_requested = False
+    props.iteration, props.elapsed, props.best_neg_log_p = 0, 0.0, 0.0
+
+
+def copy_progress(job: SynthesisJob, props) -> None:
+    """The job's latest iteration, elapsed time and best -log P into the panel properties."""
+    p = job.progress
+    props.iteration = p.iteration
+    props.elapsed = p.elapsed
+    if p.best_neg_log_p is not None:
+        props.best_neg_log_p = p.best_neg_log_p
+
+
 def poll_into(job: SynthesisJob, props) -> tuple[str, str]:
     """One main-thread poll: copy the job's progress into the panel properties.
 
@@ -125,115 +142,61 @@ def poll_into(job: SynthesisJob, props) -> tuple[str, str]:
     headless, where modal operators never run.
     """
     state = job.poll()
+    copy_progress(job, props)
     p = job.progress
-    props.iteration = p.iteration
-    props.elapsed = p.elapsed
-    if p.best_neg_log_p is not None:
-        props.best_neg_log_p = p.best_neg_log_p
     best = "-" if p.best_neg_log_p is None else f"{p.best_neg_log_p:.1f}"
     return state, (f"Motion Grammar: iteration {p.iteration}, best -log P {best}, "
                    f"{p.elapsed:.1f} s (Esc to cancel)")
 
 
-def _report_error(op, exc: BaseException) -> None:
-    problems = getattr(exc, "problems", None) or []
-    op.report({'ERROR'}, str(exc))
-    for p in problems:
-        op.report({'ERROR'}, p)
-
-
-class _SynthesisBase:
+class _SynthesisBase(JobOperator):
     bl_options = {'REGISTER', 'UNDO'}
     _update = False
-
-    @classmethod
-    def poll(cls, context):
-        return context.scene is not None and not settings(context).running
+    job_settings = staticmethod(settings)
+    starting_status = "Motion Grammar: synthesising... (Esc to cancel)"
 
     def _set_status(self, context, text: str | None) -> None:
-        props = settings(context)
-        props.status = text or ""
-        if context.workspace is not None:
-            context.workspace.status_text_set(text)
-        for area in (context.screen.areas if context.screen else []):
-            area.tag_redraw()
+        settings(context).status = text or ""
+        set_status_bar(context, text)
 
     def _start(self, context) -> SynthesisJob | None:
         try:
             inputs = job_inputs(context, update=self._update)
         except MotionGrammarError as exc:
-            _report_error(self, exc)
+            report_error(self.report, exc)
             return None
         props = settings(context)
-        props.cancel_requested = False
-        props.iteration, props.elapsed, props.best_neg_log_p = 0, 0.0, 0.0
-        return SynthesisJob(inputs).start()
+        reset_progress(props)
+        job = SynthesisJob(inputs).start()
+        props.running = True
+        return job
+
+    def _poll_job(self, context, job: SynthesisJob) -> tuple[str, str]:
+        return poll_into(job, settings(context))
 
     def _finish(self, context, job: SynthesisJob) -> set[str]:
         props = settings(context)
         props.running = False
         props.elapsed = job.progress.elapsed
+        self._set_status(context, None)
         if job.state == "cancelled":
-            self._set_status(context, None)
             props.status = "Cancelled: the scene was not changed"
             self.report({'WARNING'}, props.status)
             return {'CANCELLED'}
         if job.state == "failed":
-            self._set_status(context, None)
             props.status = f"Failed: {job.error}"
-            _report_error(self, job.error)
+            report_error(self.report, job.error)
             if not isinstance(job.error, MotionGrammarError):
                 log.error("synthesis failed", exc_info=job.error)
             return {'CANCELLED'}
         try:
             summary = apply_result(context, job)
         except MotionGrammarError as exc:
-            self._set_status(context, None)
             props.status = f"Failed: {exc}"
-            _report_error(self, exc)
-            return {'CANCELLED'}
-        self._set_status(context, None)
+            return report_error(self.report, exc)
         props.status = summary
         self.report({'INFO'}, summary)
         return {'FINISHED'}
-
-    # background mode, scripts and Python calls: run and wait
-    def execute(self, context):
-        job = self._start(context)
-        if job is None:
-            return {'CANCELLED'}
-        settings(context).running = True
-        job.wait()
-        return self._finish(context, job)
-
-    # interactive: worker thread + modal timer
-    def invoke(self, context, event):
-        if bpy.app.background or context.window is None:
-            return self.execute(context)
-        job = self._start(context)
-        if job is None:
-            return {'CANCELLED'}
-        self._job = job
-        settings(context).running = True
-        wm = context.window_manager
-        self._timer = wm.event_timer_add(0.2, window=context.window)
-        wm.modal_handler_add(self)
-        self._set_status(context, "Motion Grammar: synthesising... (Esc to cancel)")
-        return {'RUNNING_MODAL'}
-
-    def modal(self, context, event):
-        job: SynthesisJob = self._job
-        props = settings(context)
-        if event.type == 'ESC' or props.cancel_requested:
-            job.cancel()
-        if event.type != 'TIMER' and not job.cancel_token.cancelled:
-            return {'PASS_THROUGH'}
-        state, text = poll_into(job, props)
-        if state == "running":
-            self._set_status(context, text)
-            return {'RUNNING_MODAL'}
-        context.window_manager.event_timer_remove(self._timer)
-        return self._finish(context, job)
 
 
 class MOTIONGRAMMAR_OT_synthesize(_SynthesisBase, bpy.types.Operator):
@@ -251,19 +214,12 @@ class MOTIONGRAMMAR_OT_synthesize_update(_SynthesisBase, bpy.types.Operator):
     _update = True
 
 
-class MOTIONGRAMMAR_OT_synthesize_cancel(bpy.types.Operator):
+class MOTIONGRAMMAR_OT_synthesize_cancel(CancelJobOperator, bpy.types.Operator):
     """Stop the running synthesis; the scene stays as it was"""
 
     bl_idname = "motion_grammar.synthesize_cancel"
     bl_label = "Cancel synthesis"
-
-    @classmethod
-    def poll(cls, context):
-        return context.scene is not None and settings(context).running
-
-    def execute(self, context):
-        settings(context).cancel_requested = True
-        return {'FINISHED'}
+    job_settings = staticmethod(settings)
 
 
 class MOTIONGRAMMAR_OT_bake_play(bpy.types.Operator):

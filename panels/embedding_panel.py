@@ -10,7 +10,7 @@ import sys
 import bpy
 
 from ..operators import embedding_ops
-from .library_panel import CATEGORY
+from ._common import SidebarPanel, draw_lines, job_status_lines
 
 
 def torch_available() -> bool:
@@ -18,15 +18,17 @@ def torch_available() -> bool:
     return "torch" in sys.modules or importlib.util.find_spec("torch") is not None
 
 
-def training_lines(props) -> list[str]:
-    """What the panel shows about a running (or the last) training, one string per line."""
-    if not props.running:
-        return [props.status] if props.status else []
+def _progress_lines(props) -> list[str]:
     lines = [f"Stage: {props.stage or 'starting'}"]
     if props.epoch:
         lines.append(f"Epoch {props.epoch}/{props.epochs_of_stage}, loss {props.loss:.4f}")
     lines.append(f"{100 * props.fraction:.0f} %, {props.elapsed:.0f} s")
     return lines
+
+
+def training_lines(props) -> list[str]:
+    """What the panel shows about a running (or the last) training, one string per line."""
+    return job_status_lines(props, _progress_lines)
 
 
 def proposal_text(props, item) -> tuple[str, str]:
@@ -66,12 +68,9 @@ class MOTIONGRAMMAR_UL_proposals(bpy.types.UIList):
         return flags, []
 
 
-class MOTIONGRAMMAR_PT_embedding(bpy.types.Panel):
+class MOTIONGRAMMAR_PT_embedding(SidebarPanel, bpy.types.Panel):
     bl_idname = "MOTIONGRAMMAR_PT_embedding"
     bl_label = "Embedding"
-    bl_space_type = 'VIEW_3D'
-    bl_region_type = 'UI'
-    bl_category = CATEGORY
     bl_options = {'DEFAULT_CLOSED'}
 
     def draw(self, context):
@@ -85,12 +84,9 @@ class MOTIONGRAMMAR_PT_embedding(bpy.types.Panel):
             layout.label(text="Using the shipped SNU model", icon='INFO')
 
 
-class MOTIONGRAMMAR_PT_embedding_train(bpy.types.Panel):
+class MOTIONGRAMMAR_PT_embedding_train(SidebarPanel, bpy.types.Panel):
     bl_idname = "MOTIONGRAMMAR_PT_embedding_train"
     bl_label = "Train"
-    bl_space_type = 'VIEW_3D'
-    bl_region_type = 'UI'
-    bl_category = CATEGORY
     bl_parent_id = "MOTIONGRAMMAR_PT_embedding"
     bl_options = {'DEFAULT_CLOSED'}
 
@@ -110,23 +106,18 @@ class MOTIONGRAMMAR_PT_embedding_train(bpy.types.Panel):
             if progress is not None:
                 progress(factor=props.fraction, type='BAR',
                          text=f"{props.stage or 'starting'} {100 * props.fraction:.0f} %")
-            for line in training_lines(props):
-                layout.label(text=line)
+            draw_lines(layout, training_lines(props))
             layout.operator("motion_grammar.cancel_embedding", icon='CANCEL')
         else:
             row = layout.row()
             row.enabled = torch_available()
             row.operator("motion_grammar.train_embedding", icon='PLAY')
-            for line in training_lines(props):
-                layout.label(text=line)
+            draw_lines(layout, training_lines(props))
 
 
-class MOTIONGRAMMAR_PT_embedding_discover(bpy.types.Panel):
+class MOTIONGRAMMAR_PT_embedding_discover(SidebarPanel, bpy.types.Panel):
     bl_idname = "MOTIONGRAMMAR_PT_embedding_discover"
     bl_label = "Discover Clips"
-    bl_space_type = 'VIEW_3D'
-    bl_region_type = 'UI'
-    bl_category = CATEGORY
     bl_parent_id = "MOTIONGRAMMAR_PT_embedding"
 
     def draw(self, context):

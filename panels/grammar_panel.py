@@ -6,15 +6,12 @@ from __future__ import annotations
 import bpy
 
 from ..operators import grammar_ops
-from .library_panel import CATEGORY
+from ._common import SidebarPanel
 
 
-class MOTIONGRAMMAR_PT_grammar(bpy.types.Panel):
+class MOTIONGRAMMAR_PT_grammar(SidebarPanel, bpy.types.Panel):
     bl_idname = "MOTIONGRAMMAR_PT_grammar"
     bl_label = "Grammar"
-    bl_space_type = 'VIEW_3D'
-    bl_region_type = 'UI'
-    bl_category = CATEGORY
 
     def draw(self, context):
         layout = self.layout

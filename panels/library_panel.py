@@ -6,8 +6,7 @@ from __future__ import annotations
 import bpy
 
 from ..blender_io import library_store
-
-CATEGORY = "Motion Grammar"
+from ._common import CATEGORY, SidebarPanel, draw_lines  # noqa: F401  (CATEGORY: public name)
 
 
 def filter_clip_flags(items, name_filter: str, terminal: str, flag: int) -> list[int]:
@@ -54,12 +53,9 @@ def data_of(context):
     return library_store.props(context.scene)
 
 
-class MOTIONGRAMMAR_PT_library(bpy.types.Panel):
+class MOTIONGRAMMAR_PT_library(SidebarPanel, bpy.types.Panel):
     bl_idname = "MOTIONGRAMMAR_PT_library"
     bl_label = "Library"
-    bl_space_type = 'VIEW_3D'
-    bl_region_type = 'UI'
-    bl_category = CATEGORY
 
     def draw(self, context):
         layout = self.layout
@@ -96,12 +92,9 @@ def clip_details(item) -> list[str]:
     return lines
 
 
-class MOTIONGRAMMAR_PT_library_clip(bpy.types.Panel):
+class MOTIONGRAMMAR_PT_library_clip(SidebarPanel, bpy.types.Panel):
     bl_idname = "MOTIONGRAMMAR_PT_library_clip"
     bl_label = "Clip"
-    bl_space_type = 'VIEW_3D'
-    bl_region_type = 'UI'
-    bl_category = CATEGORY
     bl_parent_id = "MOTIONGRAMMAR_PT_library"
 
     @classmethod
@@ -111,17 +104,13 @@ class MOTIONGRAMMAR_PT_library_clip(bpy.types.Panel):
 
     def draw(self, context):
         lib_props = data_of(context)
-        col = self.layout.column(align=True)
-        for line in clip_details(lib_props.clips[lib_props.active_index]):
-            col.label(text=line)
+        draw_lines(self.layout.column(align=True),
+                   clip_details(lib_props.clips[lib_props.active_index]))
 
 
-class MOTIONGRAMMAR_PT_library_stats(bpy.types.Panel):
+class MOTIONGRAMMAR_PT_library_stats(SidebarPanel, bpy.types.Panel):
     bl_idname = "MOTIONGRAMMAR_PT_library_stats"
     bl_label = "Statistics"
-    bl_space_type = 'VIEW_3D'
-    bl_region_type = 'UI'
-    bl_category = CATEGORY
     bl_parent_id = "MOTIONGRAMMAR_PT_library"
     bl_options = {'DEFAULT_CLOSED'}
 

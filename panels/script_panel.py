@@ -10,8 +10,7 @@ from __future__ import annotations
 import bpy
 
 from ..operators import script_ops
-
-CATEGORY = "Motion Grammar"
+from ._common import CATEGORY, SidebarPanel, draw_lines, job_status_lines  # noqa: F401
 
 
 def _action_text(action: dict) -> str:
@@ -67,12 +66,14 @@ def place_lines(report: dict | None) -> list[str]:
     return lines
 
 
+def _progress_lines(props) -> list[str]:
+    return [f"{props.stage or 'running'}", f"Iteration {props.iteration}",
+            f"Elapsed {props.elapsed:.1f} s"]
+
+
 def status_lines(props) -> list[str]:
     """Progress while running, else the last result or error."""
-    if props.running:
-        return [f"{props.stage or 'running'}", f"Iteration {props.iteration}",
-                f"Elapsed {props.elapsed:.1f} s"]
-    return [props.status] if props.status else []
+    return job_status_lines(props, _progress_lines)
 
 
 def dependency_lines(props=None) -> list[str]:
@@ -84,17 +85,9 @@ def dependency_lines(props=None) -> list[str]:
     return [props.missing_hint] if props is not None and props.missing_hint else []
 
 
-def _wrapped(layout, lines: list[str], icon: str = 'NONE') -> None:
-    for k, line in enumerate(lines):
-        layout.label(text=line, icon=icon if k == 0 else 'NONE')
-
-
-class MOTIONGRAMMAR_PT_script(bpy.types.Panel):
+class MOTIONGRAMMAR_PT_script(SidebarPanel, bpy.types.Panel):
     bl_idname = "MOTIONGRAMMAR_PT_script"
     bl_label = "Script"
-    bl_space_type = 'VIEW_3D'
-    bl_region_type = 'UI'
-    bl_category = CATEGORY
 
     def draw(self, context):
         layout = self.layout
@@ -106,7 +99,7 @@ class MOTIONGRAMMAR_PT_script(bpy.types.Panel):
         deps = dependency_lines(props)
         if deps:
             box = layout.box()
-            _wrapped(box, deps, icon='ERROR')
+            draw_lines(box, deps, icon='ERROR')
         col = layout.column(align=True)
         col.prop(props, "time_limit")
         col.prop(props, "seed")
@@ -118,7 +111,7 @@ class MOTIONGRAMMAR_PT_script(bpy.types.Panel):
             layout.operator("motion_grammar.script_cancel", icon='CANCEL', text="Cancel")
         status = status_lines(props)
         if status:
-            _wrapped(layout.box(), status, icon='INFO')
+            draw_lines(layout.box(), status, icon='INFO')
         report = script_ops.report_of(props)
         if report is None:
             return
@@ -126,17 +119,17 @@ class MOTIONGRAMMAR_PT_script(bpy.types.Panel):
         box.label(text="Action chains", icon='ARMATURE_DATA')
         if script_ops.report_is_stale(props, report):
             box.label(text="The text changed since: press Parse again", icon='FILE_REFRESH')
-        _wrapped(box, chain_lines(report) or ["no character found"])
+        draw_lines(box, chain_lines(report) or ["no character found"])
         places = place_lines(report)
         if places:
             box = layout.box()
             box.label(text="Places", icon='EMPTY_AXIS')
-            _wrapped(box, places)
+            draw_lines(box, places)
         problems = problem_lines(report)
         if problems:
             box = layout.box()
             box.label(text="Problems", icon='ERROR')
-            _wrapped(box, problems)
+            draw_lines(box, problems)
 
 
 classes = (MOTIONGRAMMAR_PT_script,)

@@ -9,24 +9,22 @@ from __future__ import annotations
 import bpy
 
 from ..operators import synthesis_ops
+from ._common import CATEGORY, SidebarPanel, draw_lines, job_status_lines  # noqa: F401
 
-CATEGORY = "Motion Grammar"
+
+def _progress_lines(props) -> list[str]:
+    return [f"Iteration {props.iteration}", f"Best -log P {props.best_neg_log_p:.1f}",
+            f"Elapsed {props.elapsed:.1f} s"]
 
 
 def status_lines(props) -> list[str]:
     """The progress / result lines the panel shows for ``scene.mg_synthesis``."""
-    if props.running:
-        return [f"Iteration {props.iteration}", f"Best -log P {props.best_neg_log_p:.1f}",
-                f"Elapsed {props.elapsed:.1f} s"]
-    return [props.status] if props.status else []
+    return job_status_lines(props, _progress_lines)
 
 
-class MOTIONGRAMMAR_PT_synthesis(bpy.types.Panel):
+class MOTIONGRAMMAR_PT_synthesis(SidebarPanel, bpy.types.Panel):
     bl_idname = "MOTIONGRAMMAR_PT_synthesis"
     bl_label = "Synthesis"
-    bl_space_type = 'VIEW_3D'
-    bl_region_type = 'UI'
-    bl_category = CATEGORY
 
     def draw(self, context):
         layout = self.layout
@@ -44,8 +42,7 @@ class MOTIONGRAMMAR_PT_synthesis(bpy.types.Panel):
         row.operator("motion_grammar.synthesize", icon='PLAY')
         row.operator("motion_grammar.synthesize_update", icon='FILE_REFRESH')
         box = layout.box()
-        for line in status_lines(props):
-            box.label(text=line)
+        draw_lines(box, status_lines(props))
         if props.running:
             box.operator("motion_grammar.synthesize_cancel", icon='CANCEL', text="Cancel")
         layout.operator("motion_grammar.bake_play", icon='ACTION')

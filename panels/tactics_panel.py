@@ -6,8 +6,7 @@ from __future__ import annotations
 import bpy
 
 from ..blender_io import grease_pencil as gpb
-
-CATEGORY = "Motion Grammar"
+from ._common import CATEGORY, SidebarPanel  # noqa: F401  (CATEGORY: public name)
 
 KIND_ICONS = {
     "offense": 'MESH_CIRCLE', "defense": 'MESH_CIRCLE', "move": 'FORWARD',
@@ -28,14 +27,11 @@ class MOTIONGRAMMAR_UL_tactics_problems(bpy.types.UIList):
             op.index = index
 
 
-class MOTIONGRAMMAR_PT_tactics(bpy.types.Panel):
+class MOTIONGRAMMAR_PT_tactics(SidebarPanel, bpy.types.Panel):
     """Sketch a play on the court with Grease Pencil and read it as a diagram."""
 
     bl_idname = "MOTIONGRAMMAR_PT_tactics"
     bl_label = "Tactics"
-    bl_space_type = 'VIEW_3D'
-    bl_region_type = 'UI'
-    bl_category = CATEGORY
 
     def draw(self, context):
         layout = self.layout

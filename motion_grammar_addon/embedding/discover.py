@@ -20,9 +20,10 @@ class ProposedClip:
                 "confidence": round(self.confidence, 4)}
 
 
-def local_minima(signal: np.ndarray, min_gap: int = 6, smooth: int = 3) -> np.ndarray:
-    """Frames that are local minima of the (lightly smoothed) signal, at least ``min_gap``
-    frames apart (the lower of two close minima wins); the ends count as boundaries."""
+def local_minima(signal: np.ndarray, min_gap: int = 6, smooth: int = 7) -> np.ndarray:
+    """Frames that are local minima of the smoothed signal (a ``smooth``-frame box filter;
+    7 was chosen on training takes: 3 over-segments), at least ``min_gap`` frames apart (the
+    lower of two close minima wins); the ends count as boundaries."""
     s = np.asarray(signal, dtype=float)
     if smooth > 1 and len(s) > smooth:
         kernel = np.ones(smooth) / smooth

@@ -298,7 +298,10 @@ class _Reader:
                        "rule kinds are " + ", ".join(RULE_KINDS))
             return None
         if len(g) < 3 or g[1].text != "(" or g[-1].text != ")":
-            self.p.add(line, kind.col, f"write {kind.text}(arguments)")
+            what = ("missing ')'" if len(g) >= 2 and g[1].text == "(" else
+                    f"missing '(' after {kind.text!r}")
+            self.p.add(line, kind.col, f"{what} in the {kind.text} rule",
+                       "write it like " + _RULE_EXAMPLES.get(kind.text, f"{kind.text}(rim)"))
             return None
         depth = 0
         for pos, t in enumerate(g[1:], start=1):
@@ -620,11 +623,23 @@ def resolve_grammar_path(name_or_path: str | Path) -> Path:
                        hint="shipped grammars: " + ", ".join(shipped_grammars()))
 
 
+_RULE_EXAMPLES = {"pos": "pos(rim)", "dir": "dir(receiver)",
+                  "synch": "synch(receiver, catch, flight)", "dist": "dist(rim, <= 2.5m)",
+                  "line": "line(opponent, rim)"}
+
+
 def load_grammar(name_or_path: str | Path) -> Grammar:
     """Load a shipped grammar by name (``basketball``, ``carry``) or a ``.mg`` file."""
     path = resolve_grammar_path(name_or_path)
     try:
         text = path.read_text(encoding="utf-8-sig")  # tolerate a BOM
-    except (OSError, UnicodeDecodeError) as exc:
-        raise GrammarError(f"cannot read grammar file: {exc}", where=str(path)) from exc
+    except UnicodeDecodeError as exc:
+        raise GrammarError(f"not a text grammar file (byte {exc.start} is not UTF-8)",
+                           where=str(path),
+                           hint="a grammar is a UTF-8 text file (.mg) as described in "
+                                "docs/grammar-format.md, or a shipped name: basketball, "
+                                "carry") from exc
+    except OSError as exc:
+        raise GrammarError(f"cannot read grammar file: {exc}", where=str(path),
+                           hint="check the path and its permissions") from exc
     return _build(text, str(path))

@@ -198,7 +198,7 @@ class Chain:
 
     def __init__(self, ctx: Context, grammar, factors: list, players: list[PlayerState],
                  rng: np.random.Generator, temperature: float = 1.0, inner: int = 20,
-                 p_stay: float = 0.35, p_list: float = 0.4,
+                 p_stay: float = 0.35, p_list: float = 0.5,
                  expected_length: float = 10.0) -> None:
         self.ctx = ctx
         self.grammar = grammar
@@ -310,6 +310,15 @@ class Chain:
         return None
 
     # ------------------------------------------------------------------ list jumps
+    def _player_list_terminals(self, start_symbol: str) -> list[str]:
+        """List terminals this role's strings can contain (fixed per start symbol, so the
+        uniform terminal choice has the same size both ways)."""
+        cache = self.__dict__.setdefault("_rep_by_start", {})
+        if start_symbol not in cache:
+            usable = self.grammar.terminals_of(start_symbol)
+            cache[start_symbol] = sorted((self._list_terminals() - EVENT_TERMINALS) & usable)
+        return cache[start_symbol]
+
     def _list_terminals(self) -> frozenset[str]:
         cached = getattr(self, "_rep", None)
         if cached is None:
@@ -324,13 +333,13 @@ class Chain:
         insert(m, t) <-> delete(m), exact."""
         from ..grammar.pattern import g_user
         ctx, rng, feats = self.ctx, self.rng, self.ctx.features
-        rep = sorted(self._list_terminals() - EVENT_TERMINALS)
-        if not rep:
-            return False
         p_sel, _ = selection_probs(scene.blame, EPS_BLAME)
         i = sample_index(rng, p_sel)
         self._last_list_player = i
         spec = ctx.problem.players[i]
+        rep = self._player_list_terminals(spec.start_symbol)
+        if not rep:
+            return False
         st = scene.players[i]
         toks = st.tokens
         n = len(toks)

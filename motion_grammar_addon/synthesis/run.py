@@ -11,7 +11,6 @@ passes, or the caller cancels. The best sample (fewest violations, then lowest -
 from __future__ import annotations
 
 import logging
-import math
 import os
 import time
 from dataclasses import dataclass, field

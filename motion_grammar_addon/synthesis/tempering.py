@@ -2,9 +2,10 @@
 P^(1/T_n); after every round of outer iterations, neighbouring chains swap samples with
 probability min(1, exp((1/T_n - 1/T_{n+1}) (E_n - E_{n+1}))).
 
-Chains run in separate processes (``multiprocessing`` with ``fork``: the compiled problem
-and the library arrays are inherited, only samples cross the pipes). Inside Blender (``bpy``
-loaded) or where ``fork`` is unavailable, the same schedule runs in-process. Rounds are fixed
+Chains run in separate processes: the coldest in the calling process (which would otherwise
+only wait), every hotter one in its own worker (``multiprocessing`` with ``fork``: the
+compiled problem and the library arrays are inherited, only samples cross the pipes). Inside
+Blender (``bpy`` loaded) or where ``fork`` is unavailable, the same schedule runs in-process. Rounds are fixed
 numbers of iterations, so a seeded run gives the same samples on any machine speed; only the
 time limit and cancellation cut it short (at round boundaries, every ~0.1 s).
 """
@@ -140,15 +141,22 @@ def run_tempering(ctx, grammar, factors, players, *, seed: int, chains: int,
     handles = []
     hard_stop = False
     try:
+        stop = (lambda: cancel is not None and cancel.cancelled)
         if processes:
+            # the coldest chain keeps running here (in the master, which would otherwise
+            # only wait); every hotter chain runs in its own process
             ctxmp = mp.get_context("fork")
             start_players = first.scene.players if first is not None else players
             for n, t in enumerate(temps):
-                handles.append(_ProcessChain(ctxmp, (ctx, grammar, factors, start_players, seed,
-                                                     n, t, inner)))
+                if n == 0:
+                    handles.append(_LocalChain(first if first is not None else Chain(
+                        ctx, grammar, factors, players, np.random.default_rng([seed, 0]),
+                        temperature=t, inner=inner), stop))
+                else:
+                    handles.append(_ProcessChain(ctxmp, (ctx, grammar, factors, start_players,
+                                                         seed, n, t, inner)))
         else:
             for n, t in enumerate(temps):
-                stop = (lambda: cancel is not None and cancel.cancelled)
                 if n == 0 and first is not None:
                     handles.append(_LocalChain(first, stop))
                 else:
@@ -165,8 +173,12 @@ def run_tempering(ctx, grammar, factors, players, *, seed: int, chains: int,
         stats = [None] * len(handles)
         stopped_by = "time limit"
         while True:
+            for h in handles:                       # processes first, then the local chain
+                if isinstance(h, _ProcessChain):
+                    h.start_round(round_outer)
             for h in handles:
-                h.start_round(round_outer)
+                if isinstance(h, _LocalChain):
+                    h.start_round(round_outer)
             results = [None] * len(handles)
             pending = set(range(len(handles)))
             cancelled = False
@@ -180,6 +192,9 @@ def run_tempering(ctx, grammar, factors, players, *, seed: int, chains: int,
                     if processes:
                         break
             if cancelled and pending:
+                for out in results:                 # keep what the finished chains found
+                    if out is not None and out[3] < best_key:
+                        best_key, best_players = out[3], out[4]
                 stopped_by = "cancelled"
                 hard_stop = True
                 break

@@ -43,6 +43,26 @@ class ScriptResult:
     relabels: dict = field(default_factory=dict)
 
 
+def _missing_clip_problems(parsed: ParsedScript, labels: Mapping, mapper: VerbMapper,
+                           library) -> list[Problem]:
+    """A verb whose own motion the library lacks (a small library without 'pass' clips) is
+    acted by the nearest label the library has: say so instead of substituting silently."""
+    missing = [t for t in (getattr(library, "missing_terminals", None) or [])
+               if t not in mapper.labels]
+    if not missing:
+        return []
+    full = VerbMapper(list(mapper.labels) + missing, vectors=mapper.vectors, tau=mapper.tau)
+    out = []
+    for (who, k), (label, *_rest) in labels.items():
+        action = parsed.character(who).actions[k]
+        wanted = full.best(action.phrase)
+        if wanted in missing and wanted != label:
+            out.append(Problem(action.sentence, action.verb,
+                               f"the library has no '{wanted}' clip; acted as '{label}' "
+                               f"instead (add labelled {wanted} clips to the library)"))
+    return out
+
+
 def _energy(result, staging: Staging) -> float:
     return float(result.neg_log_p) + WORD_WEIGHT * staging.f_word_energy
 
@@ -68,6 +88,7 @@ def animate_script(text: str, library, *, grammar="basketball",
         mapper = VerbMapper(sorted(library.terminals()))
     rng = np.random.default_rng(seed)
     labels = choose_labels(parsed, mapper, priors)
+    clip_problems = _missing_clip_problems(parsed, labels, mapper, library)
     jumps = max(0, relabel_jumps)
     first_share = 0.6 if jumps else 1.0      # the first scene gets most of the time
 
@@ -122,8 +143,9 @@ def animate_script(text: str, library, *, grammar="basketball",
                     "chains": parsed.to_json()["characters"], "choices": staging.choices,
                     "places": staging.places, "domain": staging.domain,
                     "f_word": round(staging.f_word_energy, 6),
-                    "problems": [p.to_json() for p in parsed.problems + staging.problems]}
+                    "problems": [p.to_json() for p in
+                                 parsed.problems + clip_problems + staging.problems]}
     return ScriptResult(plan=plan, parsed=parsed, staging=staging,
-                        problems=parsed.problems + staging.problems,
+                        problems=parsed.problems + clip_problems + staging.problems,
                         feasible=result.feasible, seconds=time.perf_counter() - started,
                         energy=_energy(result, staging), relabels=stats)

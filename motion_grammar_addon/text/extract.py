@@ -79,6 +79,7 @@ class _State:
     characters: dict[str, ScriptCharacter] = field(default_factory=dict)
     recent: list[str] = field(default_factory=list)      # most recent last
     last_subjects: list[str] = field(default_factory=list)
+    last_group: tuple[str, ...] = ()                      # the last plural subject
     objects: list[str] = field(default_factory=list)
     problems: list[Problem] = field(default_factory=list)
 
@@ -143,6 +144,8 @@ def _read_sentence(sent: Any, s_index: int, state: _State, known: set[str]) -> N
             continue
         subjects[verb.i] = subject
         members = subject.members if subject.is_group else (subject.name,)
+        if subject.is_group:
+            state.last_group = tuple(members)
         for name in members:
             state.mention(name)
         obj, targets, temporal = _object_and_targets(verb, sent, state, s_index, known,
@@ -330,7 +333,8 @@ def _character_of(token: Any, state: _State, s_index: int, known: set[str],
     lower = word.lower()
     if lower in GROUP_PRONOUNS:
         conj = _conj_group(token, state, s_index, known)
-        members = tuple(state.recent) if not conj else conj
+        # "Alice and Bob walk. They wait.": the last plural subject, else everyone so far
+        members = conj or state.last_group or tuple(state.recent)
         if not members:
             state.problems.append(Problem(s_index, word, "'they' has no characters before it"))
             return None

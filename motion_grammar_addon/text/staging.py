@@ -140,9 +140,9 @@ class _Stage:
         else:
             point = None
         if point is None:
-            side = 1.0 if near[0] >= 0 else -1.0
-            marks = landmarks(side)
             head = key.split()[-1]
+            side = self._side(key, head, near)
+            marks = landmarks(side)
             point = marks.get(key) or marks.get(head)
             if point is None:
                 point = next(self._free, (0.0, 6.0))
@@ -151,6 +151,23 @@ class _Stage:
                                              f"({point[0]:.1f}, {point[1]:.1f}) on the court"))
         self.places[name] = [round(point[0], 3), round(point[1], 3)]
         return np.asarray(point, dtype=float)
+
+    def _side(self, key: str, head: str, near: np.ndarray) -> float:
+        """The near side's corner, wing or elbow; from the middle of the court, the side
+        where no one else stands (A1 at the top dribbling "to the wing" must not end on the
+        teammate standing at one wing)."""
+        side = 1.0 if near[0] >= 0 else -1.0
+        if abs(near[0]) >= 1.0:
+            return side
+        others = [p for p in self.position.values() if np.linalg.norm(p - near) > 1e-6]
+
+        def room(s: float) -> float:
+            point = landmarks(s).get(key) or landmarks(s).get(head)
+            if point is None or not others:
+                return math.inf
+            return min(float(np.linalg.norm(np.asarray(point) - p)) for p in others)
+
+        return side if room(side) >= min(room(-side), 2.0) else -side
 
     @property
     def parsed_characters(self) -> set[str]:

@@ -121,6 +121,8 @@ def test_bad_command_lines_exit_2_with_usage(args: tuple[str, ...]) -> None:
     (("grammar", "check", "--grammar", "basketball", "--start", "S_X", "walk"),
      ("unknown start 'S_X'", "S_A")),
     (("diagram", "check", "/nonexistent/play.json"), ("/nonexistent/play.json", "check the path")),
+    (("grammar", "check", "--grammar", str(LIBRARY), "--start", "S_A", "walk"),
+     ("not a text grammar file", "basketball, carry")),               # a binary file
     (("embed", "discover", "--model", "/nonexistent/m.mgemb", "x.bvh"),
      ("no embedding model", "embed train")),
 ])
@@ -144,3 +146,19 @@ def test_text_parse_empty_and_missing_file_exit_1() -> None:
     assert res.returncode == 1 and "empty" in res.stderr and res.stdout == ""
     res = run("text", "parse", "--json", "--file", "/nonexistent/script.txt")
     assert res.returncode == 1 and "/nonexistent/script.txt" in res.stderr
+
+
+@pytest.mark.parametrize("rule,words", [
+    ("rule layup:     dir(rim) and dist(rim, <= 2.5m", ("missing ')'", "dist(rim, <= 2.5m)")),
+    ("rule layup:     dir rim", ("missing '(' after 'dir'", "dir(receiver)")),
+])
+def test_grammar_rule_syntax_errors_say_what_is_missing(tmp_path: Path, rule: str,
+                                                        words: tuple[str, ...]) -> None:
+    lines = GRAMMAR.read_text().splitlines()
+    k = next(i for i, l in enumerate(lines) if l.startswith("rule layup:"))
+    lines[k] = rule
+    bad = tmp_path / "rule.mg"
+    bad.write_text("\n".join(lines) + "\n")
+    res = run("grammar", "check", "--grammar", str(bad), "--start", "S_A", "walk")
+    assert res.returncode == 1
+    assert f"rule.mg:{k + 1}:" in res.stderr and all(w in res.stderr for w in words), res.stderr

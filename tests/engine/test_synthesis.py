@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from motion_grammar_addon.errors import DiagramError, MotionGrammarError
+from motion_grammar_addon.errors import DiagramError
 from motion_grammar_addon.grammar import load_grammar
 from motion_grammar_addon.library import default_library_path, load_library
 from motion_grammar_addon.synthesis import CancelToken, read_plan, synthesize, write_plan
