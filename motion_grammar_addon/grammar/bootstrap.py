@@ -128,13 +128,14 @@ def bootstrap(grammar: Grammar, start: str, pattern: RolePattern | str, rng) -> 
         reached = max(q for q in range(m + 1) if np.isfinite(row[q]))
         element = pattern.elements[reached]
         usable = grammar.terminals_of(symbol)
+        a_role = f"{'an' if role[:1].lower() in 'aeiou' else 'a'} {role}"
         if not (element.symbols & usable):
-            why = f"{element} never occurs in a {role} ({symbol}) action string"
+            why = f"{element} never occurs in {a_role} ({symbol}) action string"
         elif reached == 0:
             why = f"no {role} ({symbol}) action string contains {element}"
         else:
             before = " ".join(str(e) for e in pattern.elements[:reached])
-            why = f"{element} cannot come after '{before}' in a {role} ({symbol}) action string"
+            why = f"{element} cannot come after '{before}' in {a_role} ({symbol}) action string"
         raise GrammarError(f"role pattern '{pattern}' is infeasible: element {reached + 1}: {why}",
                            where=f"pattern:{element.column}",
                            hint=f"{role} strings use: " + ", ".join(sorted(usable)))

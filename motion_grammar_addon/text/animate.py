@@ -1,7 +1,8 @@
 """A script to a scene plan: read, stage, and sample with the multi-level MCMC (thesis 5.4).
 
-The scene's plausibility adds chapter 5's word factor to chapter 3's terms:
--log P = neg_log_p(synthesis) + w_word * sum -log P(m|w). The first sample takes the most
+The scene's plausibility adds chapter 5's factors to chapter 3's terms: -log P =
+neg_log_p(synthesis) + w_word * sum -log P(m|w) + w_local * f_local + w_global * f_global
+(``factors.py``). The first sample takes the most
 probable motion label of every verb; a relabelling jump Q_w then redraws one verb's label
 from its posterior (restricted to the labels its role allows), re-stages and re-samples the
 scene (the inner Q_M/Q_I clip swaps are the synthesiser's), and accepts by the Metropolis-
@@ -23,12 +24,15 @@ import numpy as np
 
 from ..errors import DiagramError, SynthesisError, TextError
 from .extract import extract_script
+from .factors import scene_factors
 from .mapping import MotionPrior, VerbMapper
 from .model import ParsedScript, Problem
 from .staging import Staging, choose_labels, stage_script
 
 log = logging.getLogger(__name__)
 WORD_WEIGHT = 1.0
+LOCAL_WEIGHT = 1.0
+GLOBAL_WEIGHT = 1.0
 
 
 @dataclass
@@ -64,7 +68,10 @@ def _missing_clip_problems(parsed: ParsedScript, labels: Mapping, mapper: VerbMa
 
 
 def _energy(result, staging: Staging) -> float:
-    return float(result.neg_log_p) + WORD_WEIGHT * staging.f_word_energy
+    """-log P of a scene: chapter 3's terms, the word factor and chapter 5's alignments."""
+    factors = scene_factors(result.plan, staging)
+    return (float(result.neg_log_p) + WORD_WEIGHT * staging.f_word_energy
+            + LOCAL_WEIGHT * factors.local + GLOBAL_WEIGHT * factors.global_)
 
 
 def animate_script(text: str, library, *, grammar="basketball",
@@ -143,6 +150,7 @@ def animate_script(text: str, library, *, grammar="basketball",
                     "chains": parsed.to_json()["characters"], "choices": staging.choices,
                     "places": staging.places, "domain": staging.domain,
                     "f_word": round(staging.f_word_energy, 6),
+                    **scene_factors(result.plan, staging).to_json(),
                     "problems": [p.to_json() for p in
                                  parsed.problems + clip_problems + staging.problems]}
     return ScriptResult(plan=plan, parsed=parsed, staging=staging,

@@ -404,8 +404,8 @@ def _object_and_targets(verb: Any, sent: Any, state: _State, s_index: int, known
     preps = [t for t in sent if t.dep_ in {"prep", "agent"}
              and (t.head.i in action_ids or t.head.i < verb.i < t.i)
              and _nearest_action(t, action_ids) == verb.i]
-    preps += [g for c in verb.children if c.dep_ == "prt" for g in c.children
-              if g.dep_ == "prep"]
+    preps += [g for c in verb.children if c.dep_ in {"prt", "advmod"} for g in c.children
+              if g.dep_ == "prep"]                  # "passes it back to A1", "over to A3"
     if lemma != _lemma(verb):   # "sets a screen on D2": the noun carries the prepositions
         preps += [g for c in objects if c.lemma_.lower() in ACTION_NOUNS for g in c.children
                   if g.dep_ == "prep"]

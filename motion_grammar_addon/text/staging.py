@@ -100,6 +100,7 @@ class Staging:
 
     diagram: dict
     choices: list[dict] = field(default_factory=list)    # per action: character, verb, label, p
+    steps: list[dict] = field(default_factory=list)      # per action: label, player, place
     problems: list[Problem] = field(default_factory=list)
     places: dict[str, list[float]] = field(default_factory=dict)
     domain: str = "basketball"
@@ -261,7 +262,7 @@ def stage_script(parsed: ParsedScript, mapper: VerbMapper,
     # Elements in script order (sentence, then the reader's order within it).
     timeline = sorted(((a.sentence, a.order, c.name, k) for c in parsed.characters
                        for k, a in enumerate(c.actions) if not a.passive))
-    choices = []
+    choices, steps = [], []
     for sentence, _order, who, k in timeline:
         action = parsed.character(who).actions[k]
         label, p, _post, _allowed_labels = labels[(who, k)]
@@ -270,9 +271,13 @@ def stage_script(parsed: ParsedScript, mapper: VerbMapper,
         element = _element_for(stage, who, action, label)
         if element is not None:
             stage.elements.append(element)
+        place = next((stage.places[t.name] for t in action.targets
+                      if not t.is_character and t.name in stage.places), None)
+        steps.append({"label": f"{who} {action.phrase}", "player": _player_id(who),
+                      "place": place})
     diagram = {"format": "motion-grammar/diagram@1", "name": name, "court": "fiba-half",
                "players": players, "elements": stage.elements}
-    return Staging(diagram, choices, stage.problems, stage.places,
+    return Staging(diagram, choices, steps, stage.problems, stage.places,
                    "basketball" if is_basketball(parsed) else "everyday")
 
 

@@ -1,0 +1,146 @@
+"""Chapter 5's scene factors evaluated on a plan: f_local and f_global (thesis 5.3.2).
+
+Both are negative exponents of approximate errors, so they enter -log P as energies:
+
+- **Local alignment.** For every two consecutive interactions shared by the same two
+  characters (a pass, then a pass back), each character's path between them is the motion
+  m from the first interaction to the second; with v, theta the translation and rotation of
+  m(tau) - m(0) and tau its length, delta(c) = w_v |v - v'| + w_r |theta - theta'| +
+  w_t |tau - tau'| compares the two characters' paths.
+- **Global alignment.** Actions with a prepositional place ("to the door") are nodes; the
+  graph joins every two of them with the straight-line distance between their places (the
+  shortest path on an open floor); two actions are adjacent when their edge is in the
+  minimum spanning tree. For an adjacent pair, v, theta is the transform between the
+  characters' positions when the two actions end, v', theta' the transform between the two
+  places (a place has no orientation, so theta' = theta and only the translation counts):
+  eta(e) = w_v |v - v'| + w_r |theta - theta'|.
+
+An action's frame is where its character comes nearest to the action's place after the
+previous constrained action of that character (the plan does not record which clip acts
+which verb). Weights are per metre, radian and second.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .staging import Staging
+
+W_V, W_R, W_T = 0.5, 0.5, 1.0
+
+
+@dataclass
+class SceneFactors:
+    local: float
+    global_: float
+    edges: list[tuple[str, str, float]]        # (action, action, eta) of the spanning tree
+    pairs: list[tuple[str, str, float]]        # (interaction, interaction, delta)
+
+    def to_json(self) -> dict:
+        return {"f_local": round(self.local, 6), "f_global": round(self.global_, 6),
+                "global_edges": [{"a": a, "b": b, "eta": round(e, 6)} for a, b, e in self.edges],
+                "local_pairs": [{"a": a, "b": b, "delta": round(d, 6)}
+                                for a, b, d in self.pairs]}
+
+
+def minimum_spanning_tree(points: np.ndarray) -> list[tuple[int, int]]:
+    """Prim's algorithm on the complete graph of ``points`` with Euclidean weights."""
+    n = len(points)
+    if n < 2:
+        return []
+    dist = np.linalg.norm(points[:, None] - points[None], axis=2)
+    inside = np.zeros(n, bool)
+    inside[0] = True
+    best = dist[0].copy()
+    parent = np.zeros(n, int)
+    edges = []
+    for _ in range(n - 1):
+        candidates = np.where(inside, np.inf, best)
+        k = int(np.argmin(candidates))
+        edges.append((int(parent[k]), k))
+        inside[k] = True
+        closer = dist[k] < best
+        best = np.where(closer, dist[k], best)
+        parent = np.where(closer & ~inside, k, parent)
+    return edges
+
+
+def _paths(plan: dict) -> dict[str, np.ndarray]:
+    return {p["id"]: np.asarray(p["root_path"], float) for p in plan["players"]}
+
+
+def _heading_change(path: np.ndarray, a: int, b: int) -> float:
+    heading = np.unwrap(np.radians(path[:, 2]))
+    return float(heading[b] - heading[a])
+
+
+def global_alignment(plan: dict, staging: Staging) -> tuple[float, list]:
+    paths = _paths(plan)
+    nodes = []                                  # (label, player, place xy)
+    for step in staging.steps:
+        if step.get("place") is not None and step["player"] in paths:
+            nodes.append(step)
+    if len(nodes) < 2:
+        return 0.0, []
+    frames: dict[int, int] = {}
+    last: dict[str, int] = {}
+    for k, node in enumerate(nodes):
+        path = paths[node["player"]]
+        start = last.get(node["player"], 0)
+        d = np.linalg.norm(path[start:, :2] - node["place"], axis=1)
+        frames[k] = start + int(np.argmin(d))
+        last[node["player"]] = frames[k]
+    points = np.array([n["place"] for n in nodes], float)
+    total, edges = 0.0, []
+    for a, b in minimum_spanning_tree(points):
+        pa, pb = paths[nodes[a]["player"]], paths[nodes[b]["player"]]
+        v = pb[frames[b], :2] - pa[frames[a], :2]
+        eta = W_V * float(np.linalg.norm(v - (points[b] - points[a])))
+        total += eta
+        edges.append((nodes[a]["label"], nodes[b]["label"], eta))
+    return total, edges
+
+
+def local_alignment(plan: dict, fps: float) -> tuple[float, list]:
+    paths = _paths(plan)
+    interactions = []                           # (frame_i, frame_j, i, j, name)
+    events = plan.get("events", [])
+    for e in events:
+        if e["type"] == "release" and e.get("to"):
+            catch = next((c for c in events if c["type"] == "catch" and c["player"] == e["to"]
+                          and c["frame"] >= e["frame"]), None)
+            if catch is not None:
+                interactions.append((e["player"], catch["player"], e["frame"], catch["frame"],
+                                     f"pass {e['player']}->{e['to']}"))
+        if e["type"] == "screen":
+            push = next((c for c in events if c["type"] == "push"), None)
+            if push is not None:
+                interactions.append((e["player"], push["player"], e["frame"], push["frame"],
+                                     f"screen {e['player']}->{push['player']}"))
+    total, pairs = 0.0, []
+    for k, first in enumerate(interactions):
+        pair = {first[0], first[1]}
+        later = next((s for s in interactions[k + 1:] if {s[0], s[1]} == pair), None)
+        if later is None:
+            continue
+        moves = []
+        for who in sorted(pair):
+            f0 = first[2] if first[0] == who else first[3]
+            f1 = later[2] if later[0] == who else later[3]
+            path = paths[who]
+            moves.append((path[f1, :2] - path[f0, :2], _heading_change(path, f0, f1),
+                          (f1 - f0) / fps))
+        (v, th, tau), (v2, th2, tau2) = moves
+        delta = (W_V * float(np.linalg.norm(v - v2)) + W_R * abs(th - th2)
+                 + W_T * abs(tau - tau2))
+        total += delta
+        pairs.append((first[4], later[4], delta))
+    return total, pairs
+
+
+def scene_factors(plan: dict, staging: Staging) -> SceneFactors:
+    local, pairs = local_alignment(plan, float(plan.get("fps", 30.0)))
+    global_, edges = global_alignment(plan, staging)
+    return SceneFactors(local, global_, edges, pairs)
