@@ -8,6 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import LibraryError
+
 from .bundle import EmbeddingModel
 from .corpus import Take, load_corpus, split_takes
 from .frames import WINDOW, skeleton_signature
@@ -34,6 +36,13 @@ def train_model(takes: list[Take], terminals: list[str], cfg: TrainConfig,
     """Autoencoder on every frame of ``takes`` (unlabelled use), heads on the labelled
     frames of ``head_takes`` (default: the same takes)."""
     started = time.perf_counter()
+    labelled = [t for t in (head_takes or takes) if (t.labels >= 0).any()]
+    if not labelled or not terminals:
+        raise LibraryError(
+            "none of the takes has labelled frames: the segmentation and classification "
+            "heads learn from labelled clips", where=", ".join(t.name for t in takes[:3]),
+            hint="add the SNU .lab annotations (annotation/ beside motion/) or give a source "
+                 "with labels together with the unlabelled ones (same skeleton)")
     frames = np.concatenate([t.features for t in takes])
     mean, std = normalisation(frames)
     progress = cfg.progress

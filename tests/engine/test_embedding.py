@@ -158,3 +158,12 @@ def test_discover_refuses_another_skeleton_with_exit_1(shared_mocap):
                           str(shared_mocap / "cmu_mb2/06_01.bvh"), "--json"],
                          capture_output=True, text=True, timeout=300, cwd=REPO)
     assert res.returncode == 1 and "another skeleton" in res.stderr and res.stdout == ""
+
+
+def test_training_without_any_labels_is_refused(shared_mocap, tmp_path):
+    for name in ("16_11_1.bvh", "16_12_1.bvh"):
+        (tmp_path / name).write_bytes((shared_mocap / "cmu16_30fps_cm" / name).read_bytes())
+    takes, terminals = load_corpus([tmp_path])
+    assert terminals == [] and all((t.labels < 0).all() for t in takes)
+    with pytest.raises(LibraryError, match="no labelled frames|none of the takes"):
+        train_model(takes, terminals, TrainConfig(epochs=1))
