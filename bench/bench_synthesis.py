@@ -72,7 +72,10 @@ def curve(path, library, grammar, seeds, seconds, chains):
             if seen.size:
                 vals[k] = seen.min()
         curves.append(vals)
-    return grid, np.nanmean(np.array(curves), axis=0)
+    stack = np.array(curves)
+    counts = np.sum(np.isfinite(stack), axis=0)
+    mean = np.where(counts > 0, np.nansum(stack, axis=0) / np.maximum(counts, 1), np.nan)
+    return grid, mean
 
 
 def main() -> int:

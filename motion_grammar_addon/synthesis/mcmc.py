@@ -230,7 +230,7 @@ class Chain:
             self.best_players = list(scene.players)
 
     def set_players(self, players: list[PlayerState]) -> None:
-        """Adopt another chain's sample (a tempering swap)."""
+        """Adopt another chain's sample (a tempering swap) or a fresh start (a restart)."""
         self.scene = SceneEval(self.ctx, self.scene.factors, players, self.scene.by_player)
         self._track_best(self.scene)
 

@@ -514,7 +514,16 @@ class OrderFactor:
             "order", ",".join(ctx.problem.players[p].id for p in self.players), self.after,
             sb[0], err, tol.order_frames, "frames",
             f"element {self.before} should end before element {self.after} starts"))
-        blame = [(p, 0, players[p].n, energy / len(self.players)) for p in self.players]
+        blame = []
+        if energy > 0:
+            # the clips that decide when the two elements happen: each owner's clips up to
+            # the element's moment (a passer who should wait, a runner who should hurry)
+            for el, t in ((self.before, sa[1]), (self.after, sb[0])):
+                for p, _where in self.owners[el]:
+                    st = players[p]
+                    k = int(np.searchsorted(st.inst.start, t, side="right"))
+                    k = max(1, min(k, st.n))
+                    blame.append((p, 0, k, energy / 2))
         return Term(energy, blame, rep.count, rep.table)
 
 

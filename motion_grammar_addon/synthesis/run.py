@@ -297,15 +297,20 @@ def synthesize(diagram, library, grammar="basketball", *, seed: int = 0,
                  "stopped_by": "cancelled" if cancel is not None and cancel.cancelled
                  else "time limit"}
     else:
+        rep = list_terminals(grammar, feats)
+
+        def fresh(r):
+            return initial_players(ctx, grammar, r, None, rep=rep)[0]
         res = run_tempering(ctx, grammar, factors, players, seed=seed, chains=max(1, chains),
                             time_limit=time_limit, started=started, cancel=cancel,
                             progress=progress, first=cold, processes=processes,
-                            polish_rounds=2 if until_feasible else 10 ** 9)
+                            polish_rounds=2 if until_feasible else 10 ** 9, fresh=fresh)
         best_players, best_key = res.best_players, res.best_key
         stats = {"rounds": res.rounds + warm_rounds,
                  "iterations": res.iterations + cold.stats.qi_proposed,
                  "acceptance": res.acceptance, "swaps": [res.swaps_accepted, res.swaps_proposed],
-                 "history": history + res.history, "stopped_by": res.stopped_by}
+                 "history": history + res.history, "stopped_by": res.stopped_by,
+                 "restarts": res.restarts}
     stats["sampling_seconds"] = time.perf_counter() - started
     stats["sampling_cpu_seconds"] = _cpu() - cpu0   # this process + joined chain processes
     if cancel is not None and cancel.cancelled:

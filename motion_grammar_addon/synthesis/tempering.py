@@ -42,6 +42,7 @@ class TemperingResult:
     swaps_proposed: int
     history: list[tuple[float, float, int]] = field(default_factory=list)  # (t, best E, viol)
     stopped_by: str = ""
+    restarts: int = 0
 
 
 def _worker(conn, ctx, grammar, factors, players, seed, index, temperature, inner) -> None:
@@ -130,10 +131,14 @@ def use_processes(chains: int) -> bool:
 def run_tempering(ctx, grammar, factors, players, *, seed: int, chains: int,
                   time_limit: float, started: float, cancel=None, progress=None,
                   round_outer: int = 3, inner: int = 20, polish_rounds: int = 2,
-                  first: Chain | None = None, processes: bool | None = None
-                  ) -> TemperingResult:
+                  first: Chain | None = None, processes: bool | None = None,
+                  fresh=None, restart_after: int = 12) -> TemperingResult:
     """Run the ladder until a feasible scene has been polished ``polish_rounds`` rounds, the
-    time limit passes, or ``cancel`` fires. ``first`` is an already-running cold chain."""
+    time limit passes, or ``cancel`` fires. ``first`` is an already-running cold chain.
+
+    ``fresh(rng) -> players`` makes a new bootstrapped start: when the best sample has not
+    improved for ``restart_after`` rounds, the hottest chain restarts from one (a search
+    restart; swaps then carry anything better down the ladder)."""
     temps = ladder(chains)
     rng = np.random.default_rng([seed, 999])
     if processes is None:
@@ -172,6 +177,7 @@ def run_tempering(ctx, grammar, factors, players, *, seed: int, chains: int,
         swaps_p = swaps_a = 0
         stats = [None] * len(handles)
         stopped_by = "time limit"
+        last_best, stale, restarts = best_key, 0, 0
         while True:
             for h in handles:                       # processes first, then the local chain
                 if isinstance(h, _ProcessChain):
@@ -225,6 +231,15 @@ def run_tempering(ctx, grammar, factors, players, *, seed: int, chains: int,
                                                     for s in stats],
                           "best_neg_log_p": round(best_key[1], 3),
                           "best_violations": best_key[0], "temperatures": temps})
+            if best_key < last_best:
+                last_best, stale = best_key, 0
+            else:
+                stale += 1
+            if fresh is not None and len(handles) > 1 and stale >= restart_after \
+                    and best_key[0] > 0:
+                handles[-1].set_players(fresh(rng))
+                restarts += 1
+                stale = 0
             if best_key[0] == 0:
                 feasible_rounds += 1
                 if feasible_rounds > polish_rounds:
@@ -239,7 +254,8 @@ def run_tempering(ctx, grammar, factors, players, *, seed: int, chains: int,
             best_players=best_players, best_key=best_key, rounds=rounds,
             iterations=int(sum(s.qi_proposed for s in stats if s is not None)),
             acceptance=[s.acceptance() for s in stats if s is not None], swaps_accepted=swaps_a,
-            swaps_proposed=swaps_p, history=history, stopped_by=stopped_by)
+            swaps_proposed=swaps_p, history=history, stopped_by=stopped_by,
+            restarts=restarts)
     finally:
         for h in handles:
             h.close(now=hard_stop)

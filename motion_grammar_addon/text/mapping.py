@@ -27,7 +27,11 @@ QUALIFIERS = frozenset({"left", "right", "l", "r", "long", "near", "short", "fas
 PHRASES = {"lay in": "layup", "lay up": "layup", "pick up": "pickup", "put down": "putdown",
            "set screen": "screen", "cut in": "run", "fake out": "feint", "spin around": "pivot",
            "turn around": "pivot", "back up": "walk", "hand off": "pass", "take off": "run",
-           "jump shot": "shoot", "drive in": "dribble"}
+           "jump shot": "shoot", "drive in": "dribble",
+           # single verbs whose GloVe neighbours mislead on a basketball library (measured
+           # on the shipped library: throw/toss -> catch, shove -> dribble, defend -> hold,
+           # cut -> push); the word the verb means here decides instead
+           "throw": "pass", "toss": "pass", "shove": "push", "defend": "guard", "cut": "run"}
 AGGRESSIVE = frozenset({"push", "block", "screen", "guard", "punch", "kick", "shove", "hit"})
 ACTIVE = frozenset({"run", "dribble", "layup", "shoot", "feint", "block", "jump", "pass"})
 PASSIVE = frozenset({"walk", "idle", "hold", "catch", "stand"})

@@ -86,3 +86,15 @@ def test_a_move_to_the_wing_does_not_end_on_the_teammate_standing_there() -> Non
     move = next(e for e in staging.diagram["elements"]
                 if e["type"] == "move" and e["player"] == "A1")
     assert math.dist(move["path"][-1], players["A2"]) > 3.0, (move, players)
+
+
+@pytest.mark.parametrize("verb,label", [("throw", "pass"), ("toss", "pass"), ("shove", "push"),
+                                        ("defend", "guard"), ("cut", "run")])
+def test_verbs_whose_glove_neighbours_mislead_map_to_sensible_labels(verb: str, label: str):
+    """On the shipped library GloVe alone sent throw/toss -> catch, shove -> dribble,
+    defend -> hold and cut -> push."""
+    from motion_grammar_addon.library import default_library_path, load_library
+    from motion_grammar_addon.text import VerbMapper
+
+    library = load_library(default_library_path())
+    assert VerbMapper(sorted(library.terminals())).best(verb) == label

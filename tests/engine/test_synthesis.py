@@ -249,7 +249,7 @@ def test_cancel_stops_quickly_with_the_best_so_far(library, grammar):
     box = {}
     worker = threading.Thread(target=lambda: box.update(res=synthesize(
         PLAYS / "weave_pass.json", library, grammar, seed=0, time_limit=60, chains=2,
-        cancel=token)))
+        cancel=token, until_feasible=False)))     # keeps sampling until cancelled
     worker.start()
     time.sleep(1.5)
     token.cancel()
@@ -259,7 +259,7 @@ def test_cancel_stops_quickly_with_the_best_so_far(library, grammar):
     res = box["res"]
     assert res.stats["stop_latency"] < 0.2
     assert time.perf_counter() - t < 2.0
-    assert res.stats["stopped_by"] in ("cancelled", "feasible")
+    assert res.stats["stopped_by"] == "cancelled"
     assert len(res.plan["players"]) == 3 and res.plan["frame_count"] > 0
     # a callback works too
     calls = {"n": 0}
@@ -268,7 +268,7 @@ def test_cancel_stops_quickly_with_the_best_so_far(library, grammar):
         calls["n"] += 1
         return calls["n"] > 3
     res2 = synthesize(PLAYS / "weave_pass.json", library, grammar, seed=0, time_limit=60,
-                      chains=1, cancel=CancelToken(stop_soon))
+                      chains=1, cancel=CancelToken(stop_soon), until_feasible=False)
     assert res2.stats["stopped_by"] == "cancelled" and res2.seconds < 10
 
 
