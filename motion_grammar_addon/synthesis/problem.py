@@ -100,6 +100,7 @@ class Problem:
     diagram_json: dict
     element_end: dict = field(default_factory=dict)   # path element -> its last point
     fps: float = 30.0
+    gaits: dict = field(default_factory=dict)    # move element -> walk | run (a script's verb)
 
     def player_index(self, pid: str) -> int:
         for p in self.players:

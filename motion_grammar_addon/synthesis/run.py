@@ -25,7 +25,7 @@ from .features import LibraryFeatures
 from .mcmc import Chain, SceneEval, fill_clips, list_terminals
 from .plan import build_plan, init_structures, read_plan
 from .plausibility import Context, build_factors
-from .problem import compile_problem
+from .problem import Problem, compile_problem
 from .state import make_player_state
 from .tempering import run_tempering
 from .violations import Tolerances
@@ -111,7 +111,10 @@ def grow_paths(ctx, grammar, chain_rep: frozenset, players: list, i: int, rng):
     for j, seg in enumerate(spec.segments):
         if seg.path is None:
             continue
-        if seg.cum[-1] >= RUN_PATH_LENGTH and feats.has("run"):
+        gait = next((ctx.problem.gaits[e] for e in seg.elements if e in ctx.problem.gaits),
+                    None)
+        if gait != "walk" and feats.has("run") and (gait == "run" or
+                                                     seg.cum[-1] >= RUN_PATH_LENGTH):
             # a long drawn path is run, not walked (the start is only a start: Q_S and the
             # list jumps may still change it)
             lo, hi = st.segment_tokens(j)
@@ -231,11 +234,17 @@ def synthesize(diagram, library, grammar="basketball", *, seed: int = 0,
                progress: Callable[[dict], None] | None = None,
                cancel: CancelToken | None = None, weights: Weights | None = None,
                tolerances: Tolerances | None = None, processes: bool | None = None,
-               until_feasible: bool = True) -> SynthesisResult:
+               until_feasible: bool = True,
+               extra_factors: Callable[[Problem], list] | None = None,
+               gaits: dict[int, str] | None = None) -> SynthesisResult:
     """Multi-level MCMC with parallel tempering (see the module docstring).
 
     ``chains`` defaults to the number of cores, at most 4 (one process per chain).
-    ``until_feasible=False`` samples for the whole ``time_limit`` (benchmark curves)."""
+    ``until_feasible=False`` samples for the whole ``time_limit`` (benchmark curves).
+    ``extra_factors(problem)`` returns more factors (the :class:`Factor` protocol) to add
+    beside chapter 3's, e.g. chapter 5's word factor for scripts; ``gaits`` maps a move
+    element to the locomotion its verb asks for ("walk" or "run"), which the start uses
+    instead of running every long path."""
     started = time.perf_counter()
     if chains is None:
         chains = max(1, min(4, os.cpu_count() or 1))
@@ -259,6 +268,9 @@ def synthesize(diagram, library, grammar="basketball", *, seed: int = 0,
                     hint="add labelled clips of that terminal to the library")
     ctx = Context(problem=problem, features=feats, weights=weights, tol=tol)
     factors = build_factors(problem, tol)
+    problem.gaits = dict(gaits or {})
+    if extra_factors is not None:
+        factors += list(extra_factors(problem))
     rng = np.random.default_rng([seed, 12345])
     init_plan = read_plan(init) if init is not None else None
     players, reused = initial_players(ctx, grammar, rng, init_plan,

@@ -24,7 +24,7 @@ import numpy as np
 
 from ..errors import DiagramError, SynthesisError, TextError
 from .extract import extract_script
-from .factors import scene_factors
+from .factors import scene_factors, word_factors
 from .mapping import MotionPrior, VerbMapper
 from .model import ParsedScript, Problem
 from .staging import Staging, choose_labels, stage_script
@@ -102,7 +102,8 @@ def animate_script(text: str, library, *, grammar="basketball",
     def run(current_labels, limit, init_plan=None):
         staging = stage_script(parsed, mapper, scene, current_labels, name=name)
         result = synthesize(staging.diagram, library, grammar, seed=seed, time_limit=limit,
-                            chains=2, init=init_plan, progress=progress, cancel=cancel)
+                            chains=2, init=init_plan, progress=progress, cancel=cancel,
+                            extra_factors=word_factors(staging, grammar), gaits=staging.gaits)
         return staging, result
 
     try:

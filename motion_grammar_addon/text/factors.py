@@ -23,10 +23,13 @@ which verb). Weights are per metre, radian and second.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 
-from .staging import Staging
+from ..synthesis.plausibility import Term
+from ..synthesis.violations import Violation
+from .staging import MOVE_LABELS, Staging
 
 W_V, W_R, W_T = 0.5, 0.5, 1.0
 
@@ -144,3 +147,71 @@ def scene_factors(plan: dict, staging: Staging) -> SceneFactors:
     local, pairs = local_alignment(plan, float(plan.get("fps", 30.0)))
     global_, edges = global_alignment(plan, staging)
     return SceneFactors(local, global_, edges, pairs)
+
+
+@dataclass
+class WordFactor:
+    """f_word inside the sampler: every locomotion token (walk, run, dribble) of the stretch
+    that acts a verb costs -log P(token | verb), so "Alice walks" is walked, not run, unless
+    the scene needs otherwise. Plugs into the synthesiser as one more factor (the same
+    protocol as chapter 3's terms)."""
+
+    player: int
+    segment: int
+    cost: dict[str, float]                      # terminal -> -log P(terminal | verb)
+    label: str = "walk"
+    element: int | None = None
+    name: str = "word"
+
+    @property
+    def players(self) -> tuple[int, ...]:
+        return (self.player,)
+
+    def evaluate(self, ctx, players, report: bool = False) -> Term:
+        st = players[self.player]
+        if not st.anchors_ok(min(self.segment + 1, st.anchor_tok.shape[0])):
+            return Term(0.0)
+        lo, hi = st.segment_tokens(self.segment)
+        energy, blame, moves = 0.0, [], 0
+        for t in range(lo, hi):
+            c = self.cost.get(st.tokens[t])
+            moves += c is not None
+            if c:
+                energy += c
+                blame.append((self.player, t, t + 1, c))
+        # the script said how: most of the stretch must move that way (a third may differ)
+        off = len(blame)
+        bad = moves > 0 and off > max(1, moves // 3)
+        table = None
+        if report and bad:
+            spec = ctx.problem.players[self.player]
+            table = [Violation("word", spec.id, self.element, None, off, max(1, moves // 3),
+                               "clips", f"locomotion other than the verb's '{self.label}'")]
+        return Term(energy, blame, int(bad), table)
+
+
+
+def word_factors(staging: Staging, grammar="basketball") -> Callable[[object], list]:
+    """``extra_factors`` for ``synthesize``: a WordFactor per staged locomotion verb."""
+    from ..tactics import analyse, load_diagram
+    analysis = analyse(load_diagram(staging.diagram), grammar)
+    # with the ball every step is a dribble: there the grammar decides, not the verb
+    dribbled = {seg.element for role in analysis.roles.values() for seg in role.segments
+                if seg.element is not None and seg.holding}
+
+    def build(problem) -> list:
+        out = []
+        for step in staging.steps:
+            element = step.get("element")
+            post = step.get("posterior") or {}
+            if element is None or element in dribbled or not (set(post) & MOVE_LABELS):
+                continue
+            cost = {m: -float(np.log(max(post.get(m, 0.0), 1e-3))) for m in MOVE_LABELS}
+            low = min(cost.values())
+            cost = {m: c - low for m, c in cost.items()}     # the best label costs nothing
+            label = min(cost, key=cost.get)
+            for i, j in problem.element_owner.get(element, []):
+                if problem.players[i].id == step["player"]:
+                    out.append(WordFactor(i, j, cost, label, element))
+        return out
+    return build

@@ -106,6 +106,14 @@ class Staging:
     domain: str = "basketball"
 
     @property
+    def gaits(self) -> dict[int, str]:
+        """Move element -> the locomotion its verb was mapped to (walk or run)."""
+        return {s["element"]: max(("walk", "run"), key=lambda m: s["posterior"].get(m, 0.0))
+                for s in self.steps if s.get("element") is not None
+                and self.diagram["elements"][s["element"]]["type"] == "move"
+                and {"walk", "run"} & set(s.get("posterior") or {})}
+
+    @property
     def f_word_energy(self) -> float:
         """-log f_word = -sum log P(m|w) over the script's actions."""
         return float(-sum(math.log(max(c["p"], 1e-12)) for c in self.choices))
@@ -265,7 +273,7 @@ def stage_script(parsed: ParsedScript, mapper: VerbMapper,
     choices, steps = [], []
     for sentence, _order, who, k in timeline:
         action = parsed.character(who).actions[k]
-        label, p, _post, _allowed_labels = labels[(who, k)]
+        label, p, post, allowed_labels = labels[(who, k)]
         choices.append({"character": who, "verb": action.phrase, "label": label,
                         "p": round(p, 6), "sentence": sentence})
         element = _element_for(stage, who, action, label)
@@ -274,7 +282,9 @@ def stage_script(parsed: ParsedScript, mapper: VerbMapper,
         place = next((stage.places[t.name] for t in action.targets
                       if not t.is_character and t.name in stage.places), None)
         steps.append({"label": f"{who} {action.phrase}", "player": _player_id(who),
-                      "place": place})
+                      "place": place,
+                      "element": len(stage.elements) - 1 if element is not None else None,
+                      "posterior": dict(zip(allowed_labels, map(float, post)))})
     diagram = {"format": "motion-grammar/diagram@1", "name": name, "court": "fiba-half",
                "players": players, "elements": stage.elements}
     return Staging(diagram, choices, steps, stage.problems, stage.places,

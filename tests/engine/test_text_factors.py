@@ -61,3 +61,14 @@ def test_local_alignment_pairs_consecutive_interactions(library, mapper):
     single = animate_script("A1 passes the ball to A2.", library, mapper=mapper, seed=0,
                             time_limit=4.0)
     assert local_alignment(single.plan, 30.0) == (0.0, [])
+
+
+@pytest.mark.parametrize("verb,gait", [("walks", "walk"), ("runs", "run")])
+def test_the_verb_decides_how_the_character_moves(library, mapper, verb, gait):
+    result = animate_script(f"Alice {verb} to the door.", library, mapper=mapper,
+                            scene={"door": (3.0, 4.0), "Alice": (-2.0, 6.0)}, seed=1,
+                            time_limit=6.0)
+    tokens = result.plan["players"][0]["action_string"]
+    moving = [t for t in tokens if t in {"walk", "run"}]
+    assert result.feasible and moving
+    assert sum(t == gait for t in moving) >= 2 * len(moving) / 3, tokens
