@@ -101,10 +101,31 @@ def _bootstrap_player(ctx, grammar, players, i, rng):
 RUN_PATH_LENGTH = 3.0   # m: drawn paths at least this long start as runs
 
 
+def _repeat_token(ctx, grammar, players: list, i: int, k: int, rng):
+    """Player ``i`` with token ``k`` repeated (a list symbol: one more walk, guard, ...), the
+    new clip drawn from the guided clip distribution; None when the grammar refuses it."""
+    from .proposals import clip_distribution, sample_index
+    feats = ctx.features
+    spec = ctx.problem.players[i]
+    st = players[i]
+    tokens = st.tokens[:k + 1] + (st.tokens[k],) + st.tokens[k + 1:]
+    tree = grammar.parse(list(tokens), spec.start_symbol)
+    if tree is None:
+        return None
+    clips = np.insert(st.clips, k + 1, st.clips[k])
+    tmp_state = make_player_state(spec, feats, tree, tokens, clips, st.g_user, ctx.problem)
+    tmp = list(players)
+    tmp[i] = tmp_state
+    probs = clip_distribution(ctx, tmp, i, k + 1, tokens[k], tmp_state.inst.context(k + 1),
+                              int(tmp_state.inst.start[k + 1]))
+    clips[k + 1] = feats.table(tokens[k]).index[sample_index(rng, probs)]
+    players[i] = make_player_state(spec, feats, tree, tokens, clips, st.g_user, ctx.problem)
+    return players[i]
+
+
 def grow_paths(ctx, grammar, chain_rep: frozenset, players: list, i: int, rng):
     """Greedy start for long drawn paths: duplicate a locomotion token of each path segment
     until its clips cover the path length (bootstrap strings are the shortest valid ones)."""
-    from .proposals import clip_distribution, sample_index
     feats = ctx.features
     spec = ctx.problem.players[i]
     st = players[i]
@@ -141,20 +162,9 @@ def grow_paths(ctx, grammar, chain_rep: frozenset, players: list, i: int, rng):
             covered = float(np.hypot(*feats.advance[st.clips[lo:hi], :2].T).sum())
             if not loco or covered >= seg.cum[-1] - 0.4:
                 break
-            k = loco[-1]
-            tokens = st.tokens[:k + 1] + (st.tokens[k],) + st.tokens[k + 1:]
-            tree = grammar.parse(list(tokens), spec.start_symbol)
-            if tree is None:
+            st = _repeat_token(ctx, grammar, players, i, loco[-1], rng)
+            if st is None:
                 break
-            clips = np.insert(st.clips, k + 1, st.clips[k])
-            tmp_state = make_player_state(spec, feats, tree, tokens, clips, st.g_user, ctx.problem)
-            tmp = list(players)
-            tmp[i] = tmp_state
-            probs = clip_distribution(ctx, tmp, i, k + 1, tokens[k], tmp_state.inst.context(k + 1),
-                                      int(tmp_state.inst.start[k + 1]))
-            clips[k + 1] = feats.table(tokens[k]).index[sample_index(rng, probs)]
-            st = make_player_state(spec, feats, tree, tokens, clips, st.g_user, ctx.problem)
-            players[i] = st
     return players[i]
 
 
@@ -198,7 +208,6 @@ def extend_to_cover(ctx, grammar, rep, players, reused_ids, rng) -> None:
     """Greedy start: defenders who stop long before the last event repeat their last list
     token (guard) until they cover it (bootstrap strings are the shortest valid ones)."""
     from .problem import EVENT_TERMINALS
-    from .proposals import clip_distribution, sample_index
     feats = ctx.features
     ends = [int(st.inst.event_frame[st.anchor_tok[st.anchor_tok >= 0]].max())
             for st in players if np.any(st.anchor_tok >= 0)]
@@ -213,20 +222,9 @@ def extend_to_cover(ctx, grammar, rep, players, reused_ids, rng) -> None:
             loco = [k for k, t in enumerate(st.tokens) if t in rep and t not in EVENT_TERMINALS]
             if not loco:
                 break
-            k = loco[-1]
-            tokens = st.tokens[:k + 1] + (st.tokens[k],) + st.tokens[k + 1:]
-            tree = grammar.parse(list(tokens), spec.start_symbol)
-            if tree is None:
+            st = _repeat_token(ctx, grammar, players, i, loco[-1], rng)
+            if st is None:
                 break
-            clips = np.insert(st.clips, k + 1, st.clips[k])
-            tmp_state = make_player_state(spec, feats, tree, tokens, clips, st.g_user, ctx.problem)
-            tmp = list(players)
-            tmp[i] = tmp_state
-            probs = clip_distribution(ctx, tmp, i, k + 1, tokens[k], tmp_state.inst.context(k + 1),
-                                      int(tmp_state.inst.start[k + 1]))
-            clips[k + 1] = feats.table(tokens[k]).index[sample_index(rng, probs)]
-            st = make_player_state(spec, feats, tree, tokens, clips, st.g_user, ctx.problem)
-            players[i] = st
 
 
 def synthesize(diagram, library, grammar="basketball", *, seed: int = 0,

@@ -22,15 +22,7 @@ BASKETBALL_LABELS = ("run walk idle screen hold catch feint pivot_left pivot_rig
                      "pass shoot layup fake_shot guard block push").split()
 
 
-@pytest.fixture(scope="module", autouse=True)
-def _vector_cache(tmp_path_factory, monkeypatch_module):
-    monkeypatch_module.setenv("MOTION_GRAMMAR_CACHE", str(tmp_path_factory.mktemp("cache")))
-
-
-@pytest.fixture(scope="module")
-def monkeypatch_module():
-    with pytest.MonkeyPatch.context() as mp:
-        yield mp
+pytestmark = pytest.mark.usefixtures("vector_cache")
 
 
 @pytest.fixture(scope="module")

@@ -15,8 +15,7 @@ import numpy as np
 import pytest
 
 from motion_grammar_addon.errors import TextError
-from motion_grammar_addon.library import default_library_path, load_library
-from motion_grammar_addon.text import VerbMapper, extract_script
+from motion_grammar_addon.text import extract_script
 from motion_grammar_addon.text.animate import animate_script
 from motion_grammar_addon.text.staging import stage_script
 from motion_grammar_addon.tactics import analyse, load_diagram
@@ -24,21 +23,17 @@ from motion_grammar_addon.tactics import analyse, load_diagram
 REPO = Path(__file__).resolve().parents[2]
 
 
-@pytest.fixture(scope="module", autouse=True)
-def _vector_cache(tmp_path_factory):
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setenv("MOTION_GRAMMAR_CACHE", str(tmp_path_factory.mktemp("cache")))
-        yield
+pytestmark = pytest.mark.usefixtures("vector_cache")
 
 
 @pytest.fixture(scope="module")
-def library():
-    return load_library(default_library_path())
+def library(sample_library):
+    return sample_library
 
 
 @pytest.fixture(scope="module")
-def mapper(library):
-    return VerbMapper(sorted(library.terminals()))
+def mapper(library_mapper):
+    return library_mapper
 
 
 def _player(plan: dict, pid: str) -> dict:

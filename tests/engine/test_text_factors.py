@@ -5,28 +5,22 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from motion_grammar_addon.library import default_library_path, load_library
-from motion_grammar_addon.text import VerbMapper
 from motion_grammar_addon.text.animate import animate_script
 from motion_grammar_addon.text.factors import (global_alignment, local_alignment,
                                                minimum_spanning_tree)
 
 
-@pytest.fixture(scope="module", autouse=True)
-def _vector_cache(tmp_path_factory):
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setenv("MOTION_GRAMMAR_CACHE", str(tmp_path_factory.mktemp("cache")))
-        yield
+pytestmark = pytest.mark.usefixtures("vector_cache")
 
 
 @pytest.fixture(scope="module")
-def library():
-    return load_library(default_library_path())
+def library(sample_library):
+    return sample_library
 
 
 @pytest.fixture(scope="module")
-def mapper(library):
-    return VerbMapper(sorted(library.terminals()))
+def mapper(library_mapper):
+    return library_mapper
 
 
 def test_minimum_spanning_tree_of_a_line_and_a_square():
