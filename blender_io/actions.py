@@ -101,17 +101,21 @@ def placed_motion_arrays(motion, target_xy: tuple[float, float], target_heading:
 def _curve_table(skeleton, channels: PoseChannels) -> tuple[list[tuple[int, str, int]], np.ndarray]:
     """Every F-Curve to write as ``(joint, data path, array index)`` and its values (K, F)."""
     specs: list[tuple[int, str, int]] = []
-    columns: list[np.ndarray] = []
+    joint_index: list[int] = []
+    component: list[int] = []                 # 0-3 quaternion w, x, y, z; 4-6 location x, y, z
     for j, joint in enumerate(skeleton.names):
         base = f'pose.bones["{bpy.utils.escape_identifier(joint)}"]'
         for k in range(4):
             specs.append((j, base + ".rotation_quaternion", k))
-            columns.append(channels.quaternions[:, j, k])
+            joint_index.append(j)
+            component.append(k)
         if channels.moving[j]:
             for k in range(3):
                 specs.append((j, base + ".location", k))
-                columns.append(channels.locations[:, j, k])
-    return specs, np.stack(columns)
+                joint_index.append(j)
+                component.append(4 + k)
+    pose = np.concatenate([channels.quaternions, channels.locations], axis=2)   # (F, J, 7)
+    return specs, pose[:, joint_index, component].T      # one gather instead of K slices
 
 
 def write_action(skeleton, root_positions: np.ndarray, rotations: np.ndarray, name: str, *,

@@ -16,7 +16,7 @@ import numpy as np
 
 from ..errors import LabelError, LibraryError
 from ..motion.bvh import has_converter_tpose, read_bvh
-from ..motion.facing import heading_angles
+from ..motion.facing import HIP_NAME_PAIRS, _normalise, heading_angles
 from ..motion.fk import forward_kinematics
 from ..motion.motion import Motion
 from ..motion.resample import resample
@@ -59,6 +59,13 @@ class _Take:
     def to_source(self, frame: int) -> int:
         return min(int(round(frame / self.ratio)), self.source_frames - 1)
 
+    def all_to_source(self) -> np.ndarray:
+        """:meth:`to_source` of every library frame at once (``rint`` rounds half to even
+        like ``round``)."""
+        library_frames = np.arange(self.motion.num_frames)
+        return np.minimum(np.rint(library_frames / self.ratio).astype(np.int64),
+                          self.source_frames - 1)
+
 
 def _load_take(path: Path, units: str, fps: float) -> _Take:
     motion = read_bvh(path)
@@ -70,6 +77,20 @@ def _load_take(path: Path, units: str, fps: float) -> _Take:
         log.info("%s: resampling %g -> %g fps", path.name, court.fps, fps)
         court = resample(court, fps)
     return _Take(court, motion.fps, motion.num_frames, has_converter_tpose(motion))
+
+
+def _take_headings(take: Motion) -> np.ndarray:
+    """:func:`heading_angles` of a take, with FK run only for the hip joints it may pick.
+
+    The full FK of every joint of every take was a large share of the build; the heading
+    reads only the hip candidates (by name), so those are filled and the rest left zero.
+    """
+    hip_names = {name for pair in HIP_NAME_PAIRS for name in pair}
+    hips = [j for j, name in enumerate(take.skeleton.names) if _normalise(name) in hip_names]
+    world = np.zeros((take.num_frames, take.skeleton.num_joints, 3))
+    if hips:
+        world[:, hips] = forward_kinematics(take, joints=hips)
+    return heading_angles(take.skeleton, world)
 
 
 @dataclass
@@ -248,15 +269,13 @@ def build_library(sources: list[Path], labels_csv: Path | None = None, *,
                 skipped.append(note)
         if take.joint_translations is not None:
             log.warning("%s: joint position channels are not kept in the library", path)
-        world = forward_kinematics(take)
-        world = world[0] if isinstance(world, tuple) else world
         try:
-            headings = heading_angles(take.skeleton, world)
+            headings = _take_headings(take)
         except ValueError as exc:
             raise LibraryError(str(exc), where=str(path),
                                hint="the library needs a skeleton with left/right hip joints") from None
         ball_source = _ball_codes(ball_spans.get(path, []), loaded.source_frames)
-        ball = ball_source[[loaded.to_source(f) for f in range(take.num_frames)]]
+        ball = ball_source[loaded.all_to_source()]
         source_name = provenance.name(path)
         if path in auto_spans:
             first, last = auto_spans[path] or (0, loaded.source_frames - 1)

@@ -1,11 +1,14 @@
 """Foot locking around seams: keep a foot that is planted in the capture planted in the scene.
 
 Stitching spreads a seam's pose difference over a few frames, which slides a foot that the
-capture had planted. Around every seam, the frames where a foot is planted in the unstitched
-clips (toe within 7 cm of the floor, moving < 3.5 cm per frame) get their ankle pinned to
-where it was when the contact began, with an analytic two-bone IK on hip-knee-ankle (the
-knee stays in its plane, the foot keeps its world orientation). IK weights ramp in and out
-over ``RAMP`` frames so locking itself never pops.
+capture had planted. Every contact run in the unstitched clips (toe within 7 cm of the floor,
+moving < 3.5 cm per frame) that touches a seam's window is locked over its whole length: the
+ankle starts where it was when the contact began and then moves exactly as the capture's toe
+does (the jump between the two placed clips taken out), with an analytic two-bone IK on
+hip-knee-ankle (the knee bends the way the animated leg bends, the foot keeps its world
+orientation). IK weights ramp in and out over ``RAMP`` frames so locking itself never pops.
+Within the window the ankle's height follows the capture's, with the seam's height jump
+stitched on the ankle itself, so the stitch does not drag a swinging foot along the floor.
 """
 
 from __future__ import annotations
@@ -75,11 +78,18 @@ def lock_feet(skeleton, root: np.ndarray, rot: np.ndarray, raw_positions: np.nda
     rot = rot.copy()
     for hip, knee, ankle, toe in legs:
         toe_raw = raw_positions[:, toe]
-        speed = np.zeros(frames)
-        speed[1:] = np.linalg.norm(np.diff(toe_raw[:, :2], axis=0), axis=1)
+        step = np.zeros((frames, 2))              # step[f]: the capture's toe move f-1 -> f
+        step[1:] = np.diff(toe_raw[:, :2], axis=0)
+        for s in seams:                           # the jump between two placed clips is not
+            if 0 < s < frames:                    # capture motion: neither a slide to keep
+                step[s] = step[s + 1] if s + 1 < frames else 0.0  # nor a contact break
+        speed = np.linalg.norm(step, axis=1)
         speed[0] = speed[1] if frames > 1 else 0.0
-        planted = (toe_raw[:, 2] < LOCK_HEIGHT) & (speed < LOCK_STEP) & window
-        runs = [r for r in contact_runs(planted) if r[1] > r[0]]
+        track = np.cumsum(step, axis=0)           # the capture's own toe path, seams removed
+        planted = (toe_raw[:, 2] < LOCK_HEIGHT) & (speed < LOCK_STEP)
+        # a contact that touches the seam window is locked over its whole run, so the lock
+        # never lets go of a foot that is still on the floor
+        runs = [r for r in contact_runs(planted) if r[1] > r[0] and window[r[0]:r[1] + 1].any()]
         if not runs:
             continue
         pos, world = forward_positions(skeleton, root, rot, with_rotations=True)
@@ -98,7 +108,9 @@ def lock_feet(skeleton, root: np.ndarray, rot: np.ndarray, raw_positions: np.nda
             corr_q = np.tile(world[:, ankle][:1] * 0, (frames, 1))
             w_run = np.zeros(frames)
             w_run[a:b + 1] = 1.0
-            corr[a:b + 1] = anchor - pos[a:b + 1, ankle, :2]
+            # the pinned foot moves exactly as the capture's foot does (slow pivots and
+            # shuffles are kept); only what the stitch added is taken out
+            corr[a:b + 1] = anchor + (track[a:b + 1] - track[a]) - pos[a:b + 1, ankle, :2]
             # rotation offsets that take the foot to its anchor angle
             offs = quat_mul(anchor_q[None], quat_inv(world[:, ankle]))
             corr_q[a:b + 1] = offs[a:b + 1]
@@ -117,6 +129,10 @@ def lock_feet(skeleton, root: np.ndarray, rot: np.ndarray, raw_positions: np.nda
             weight = np.maximum(weight, w_run)
         has = acc_w > 0
         target = pos[:, ankle].copy()
+        # the ankle's height follows the capture's, its seam jump stitched on the foot itself:
+        # stitching the joints otherwise drags a swinging foot down to the floor
+        target[window, 2] = _stitched_height(raw_positions[:, ankle, 2], seams, radius)[window]
+        weight_ik = np.where(window, 1.0, weight)
         # weight-normalised correction times the strongest weight: overlapping runs blend
         mean_corr = np.zeros((frames, 2))
         mean_corr[has] = acc_xy[has] / acc_w[has, None]
@@ -126,7 +142,7 @@ def lock_feet(skeleton, root: np.ndarray, rot: np.ndarray, raw_positions: np.nda
         ident = np.tile(np.array([1.0, 0.0, 0.0, 0.0]), (frames, 1))
         off_q = quat_nlerp(ident, off_q, weight[:, None])
         foot_q = quat_mul(off_q, world[:, ankle])
-        idx = np.flatnonzero(weight > 0)
+        idx = np.flatnonzero(weight_ik > 0)
         if not idx.size:
             continue
         H, K, A = pos[idx, hip], pos[idx, knee], pos[idx, ankle]
@@ -136,8 +152,12 @@ def lock_feet(skeleton, root: np.ndarray, rot: np.ndarray, raw_positions: np.nda
         d_vec = T - H
         d = np.clip(np.linalg.norm(d_vec, axis=1), np.abs(l1 - l2) + 1e-4, l1 + l2 - 1e-4)
         axis = d_vec / np.linalg.norm(d_vec, axis=1, keepdims=True)
-        # knee in the plane of hip, target and the current knee
-        pole = (K - H) - np.sum((K - H) * axis, axis=1, keepdims=True) * axis
+        # the knee bends the way the animated leg bends: its offset from the animated
+        # hip-ankle line (well defined while the leg is bent, unlike its offset from the new
+        # hip-target line, which flips when the target passes under the knee)
+        old_axis = (A - H) / np.linalg.norm(A - H, axis=1, keepdims=True)
+        bend = (K - H) - np.sum((K - H) * old_axis, axis=1, keepdims=True) * old_axis
+        pole = bend - np.sum(bend * axis, axis=1, keepdims=True) * axis
         pole_n = np.linalg.norm(pole, axis=1, keepdims=True)
         fallback = np.cross(axis, np.array([0.0, 0.0, 1.0]))
         pole = np.where(pole_n > 1e-6, pole / np.maximum(pole_n, 1e-9), fallback)
@@ -156,6 +176,24 @@ def lock_feet(skeleton, root: np.ndarray, rot: np.ndarray, raw_positions: np.nda
         rot[idx, knee] = quat_mul(quat_inv(w_up_new), w_leg_new)
         rot[idx, ankle] = quat_mul(quat_inv(w_leg_new), w_foot)
     return rot
+
+
+def _stitched_height(z: np.ndarray, seams: list[int], radius: int) -> np.ndarray:
+    """Heights z (F,) with each seam's jump split and faded out on both sides (the thesis's
+    Stitch, applied to one joint's height instead of to the joint rotations)."""
+    out = np.asarray(z, dtype=np.float64).copy()
+    frames = len(out)
+    fade = np.cos(0.5 * np.pi * np.arange(radius + 1) / max(radius, 1))   # 0 at the window's ends
+    for s in seams:
+        if not 2 <= s < frames:
+            continue
+        jump = z[s] - (2.0 * z[s - 1] - z[s - 2])
+        before = np.arange(s - 1, s - radius - 2, -1)
+        after = np.arange(s, s + radius + 1)
+        ok_b, ok_a = before >= 0, after < frames
+        out[before[ok_b]] += 0.5 * jump * fade[ok_b]
+        out[after[ok_a]] -= 0.5 * jump * fade[ok_a]
+    return out
 
 
 def _rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:

@@ -137,3 +137,16 @@ def test_heading_is_the_body_not_the_travel(shared_mocap: Path, take: str,
     direction = np.arctan2(travel[:, 1], travel[:, 0])
     error = np.abs(wrap_angle(heading[step // 2: step // 2 + len(direction)] - direction))
     assert abs(np.degrees(np.median(error[moving])) - expected) < 30
+
+
+@pytest.mark.parametrize("rel", ["snu_basketball/motion/s_003_1_1.bvh", "cmu_mb2/06_01.bvh"])
+def test_fk_of_chosen_joints_equals_those_columns_of_full_fk(shared_mocap: Path, rel: str):
+    motion = read_bvh(shared_mocap / rel)
+    full = forward_kinematics(motion)
+    left, right = hip_joints(motion.skeleton)
+    chosen = [right, 0, left, motion.skeleton.num_joints - 1]
+    part = forward_kinematics(motion, joints=chosen)
+    assert part.shape == (motion.num_frames, len(chosen), 3)
+    assert np.array_equal(part, full[:, chosen])
+    with pytest.raises(IndexError):
+        forward_kinematics(motion, joints=[motion.skeleton.num_joints])
