@@ -264,9 +264,16 @@ class Chain:
         record = scene.apply(i, with_clips(ctx.problem.players[i], ctx.features, st, clips))
         p2, c2 = _focused(selection_probs(scene.blame, EPS_BLAME), focus)
         rev = math.log(p2[i]) + math.log(c2[i][k]) + math.log(probs[r_old])
-        log_a = -(scene.energy - e_old) / self.temperature + rev - fwd
-        if log_a >= 0 or rng.random() < math.exp(log_a):
-            self.stats.qi_accepted += 1
+        return self._metropolis(scene, record, e_old, rev - fwd, "qi_accepted")
+
+    def _metropolis(self, scene: SceneEval, record, e_old: float, log_q: float,
+                    counter: str) -> bool:
+        """Accept the jump just applied with min(1, P'^(1/T) q(back) / (P^(1/T) q(forth)))
+        (``log_q`` = log q(back) - log q(forth)), counting it in ``stats.<counter>``; undo it
+        otherwise."""
+        log_a = -(scene.energy - e_old) / self.temperature + log_q
+        if log_a >= 0 or self.rng.random() < math.exp(log_a):
+            setattr(self.stats, counter, getattr(self.stats, counter) + 1)
             self._track_best(scene)
             return True
         scene.undo(record)
@@ -401,13 +408,7 @@ class Chain:
         else:        # reverse: insert t at pos of the new string
             w2 = ins_weights(b2, len(tokens))
             rev = math.log(p2[i]) + math.log(w2[pos] / w2.sum()) - log_rep + q_back
-        log_a = -(scene.energy - e_old) / self.temperature + rev - fwd
-        if log_a >= 0 or rng.random() < math.exp(log_a):
-            self.stats.qs_accepted += 1
-            self._track_best(scene)
-            return True
-        scene.undo(record)
-        return False
+        return self._metropolis(scene, record, e_old, rev - fwd, "qs_accepted")
 
     def _retype_step(self, scene: SceneEval, i: int, p_sel: np.ndarray, rep: list) -> bool:
         """Replace one list token by another list terminal (walk <-> run, pivot_left <->
@@ -455,13 +456,7 @@ class Chain:
         b2 = scene.blame[i] + EPS_BLAME
         back = [k for k, t in enumerate(tokens) if t in rep]
         rev = math.log(p2[i]) + math.log(b2[pos] / b2[back].sum()) + q_back
-        log_a = -(scene.energy - e_old) / self.temperature + rev - fwd
-        if log_a >= 0 or rng.random() < math.exp(log_a):
-            self.stats.qs_accepted += 1
-            self._track_best(scene)
-            return True
-        scene.undo(record)
-        return False
+        return self._metropolis(scene, record, e_old, rev - fwd, "qs_accepted")
 
     def outer_step(self) -> None:
         from ..grammar.errors import node_errors, selection_log_prob
