@@ -308,26 +308,25 @@ class Grammar:
         return diagnose(self, tokens, self.start_symbol(start))
 
     # ----- static analysis -----------------------------------------------------------------
-    def _compute_nullable(self) -> frozenset[str]:
-        nullable: set[str] = set()
+    def _derives_from(self, seed) -> set[str]:
+        """Least fixpoint: ``seed`` plus every nonterminal with a production whose right-hand
+        side lies entirely in the set (nullable from the empty seed, productive from the
+        terminals)."""
+        found: set[str] = set(seed)
         changed = True
         while changed:
             changed = False
             for p in self.productions:
-                if p.lhs not in nullable and all(s in nullable for s in p.rhs):
-                    nullable.add(p.lhs)
+                if p.lhs not in found and all(s in found for s in p.rhs):
+                    found.add(p.lhs)
                     changed = True
-        return frozenset(nullable)
+        return found
+
+    def _compute_nullable(self) -> frozenset[str]:
+        return frozenset(self._derives_from(()))
 
     def _compute_productive(self) -> frozenset[str]:
-        prod: set[str] = set(self.terminals)
-        changed = True
-        while changed:
-            changed = False
-            for p in self.productions:
-                if p.lhs not in prod and all(s in prod for s in p.rhs):
-                    prod.add(p.lhs)
-                    changed = True
+        prod = self._derives_from(self.terminals)
         return frozenset(s for s in prod if s not in self._terminal_set)
 
     def _compute_min_size(self) -> dict[str, int]:
