@@ -1,10 +1,20 @@
-"""Foot skate at clip seams against the source capture (issue: "feet do not slide at seams by
-more than in the source capture").
+"""Foot skate at clip seams against the source capture (issue 6: "feet do not slide at seams
+by more than in the source capture").
 
-For the shipped plays (seed 0), the fraction of frame steps within 8 frames of a seam where a
-foot within 5 cm of the floor moves more than 2.5 cm, in the scene (stitched, with and
-without the foot lock), against the same measure over the same clip ends in the raw capture
-(the last 9 frames of the clip before a seam and the first 9 of the clip after it).
+For the shipped plays (seed 0), over the frame steps within 8 frames of every seam, in the
+scene (stitched, with and without the foot lock) and in the source capture (the same clip
+ends straight from the library: the last 9 frame steps of the clip before a seam and the
+first 9 of the clip after it), ``scene.metrics.SeamSkate`` prints:
+
+* skate: the issue's measure, the fraction of frame steps in which a foot within 5 cm of the
+  floor moves more than 2.5 cm;
+* strict: the same with the denominator fixed (feet low in the unlocked scene, resp. in the
+  capture itself), so lifting a foot does not count as stopping it;
+* lifted: how often a toe low in the unlocked scene is >= 5 cm higher in the locked scene,
+  against how often the capture itself has it that much higher (the stitch lowers feet);
+* lifted off capture: how often a toe low in the capture is >= 5 cm higher in the scene.
+
+Also the time the foot lock takes (all players of all plays, locked minus unlocked).
 
     .venv/bin/python bench/bench_seams.py [--time-limit 6]
 """
@@ -13,20 +23,16 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
 from pathlib import Path
-
-import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from motion_grammar_addon.library import default_library_path, load_library  # noqa: E402
 from motion_grammar_addon.scene import player_motions  # noqa: E402
-from motion_grammar_addon.scene.kinematics import forward_positions  # noqa: E402
-from motion_grammar_addon.scene.metrics import skating_frames  # noqa: E402
+from motion_grammar_addon.scene.metrics import SeamSkate  # noqa: E402
 from motion_grammar_addon.synthesis import synthesize  # noqa: E402
-
-RADIUS = 8
 
 
 def main() -> int:
@@ -34,25 +40,24 @@ def main() -> int:
     ap.add_argument("--time-limit", type=float, default=6.0)
     args = ap.parse_args()
     lib = load_library(default_library_path())
-    sk = lib.skeleton
-    windows = {"scene, foot lock": [], "scene, no foot lock": [], "source capture": []}
+    report = SeamSkate(radius=8)
+    t_lock = t_free = 0.0
     for path in sorted((REPO / "motion_grammar_addon" / "data" / "plays").glob("*.json")):
         plan = synthesize(path, lib, seed=0, time_limit=args.time_limit, chains=2).plan
-        for locked, key in ((True, "scene, foot lock"), (False, "scene, no foot lock")):
-            for m in player_motions(plan, lib, lock_feet_at_seams=locked).values():
-                mask = skating_frames(forward_positions(sk, m.root_positions, m.rotations), sk)
-                windows[key] += [mask[max(0, s - 1 - RADIUS):min(mask.size, s + RADIUS)]
-                                 for s in m.seams]
-        for m in player_motions(plan, lib).values():
-            ids = [i.clip_index for i in m.instances]
-            for a, b in zip(ids[:-1], ids[1:]):
-                for clip, part in ((a, slice(-RADIUS - 1, None)), (b, slice(0, RADIUS + 1))):
-                    rows = lib.rows(clip)
-                    pos = forward_positions(sk, lib.root_positions[rows].astype(float),
-                                            lib.rotations[rows].astype(float))
-                    windows["source capture"].append(skating_frames(pos, sk)[part])
-    for key, parts in windows.items():
-        print(f"{key:<22} {np.concatenate(parts).mean():.3f}")
+        t0 = time.perf_counter()
+        locked = player_motions(plan, lib)
+        t1 = time.perf_counter()
+        free = player_motions(plan, lib, lock_feet_at_seams=False)
+        t2 = time.perf_counter()
+        t_lock, t_free = t_lock + t1 - t0, t_free + t2 - t1
+        report.add(locked, free, lib)
+    print(report.table())
+    src = "source capture"
+    for key in ("scene, foot lock", "scene, no foot lock"):
+        print(f"{key} / source: skate {report.skate(key) / report.skate(src):.3f}, "
+              f"strict {report.strict(key) / report.strict(src):.3f}")
+    print(f"foot lock time {t_lock - t_free:.2f} s (player_motions {t_lock:.2f} s locked, "
+          f"{t_free:.2f} s unlocked)")
     return 0
 
 

@@ -26,13 +26,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import MotionGrammarError
-from ._quat import quat_about_z, quat_exp, quat_inv, quat_log, quat_mul, quat_nlerp
+from ._quat import quat_about_z, quat_mul, quat_nlerp
 from .footlock import lock_feet
 from .kinematics import forward_positions, heading_angles
+from .stitch import STITCH_FRAMES, stitch_rotations, stitch_vectors
 
 log = logging.getLogger(__name__)
 
-STITCH_FRAMES = 10 # Delta of the warp window, frames on each side of a seam
 
 
 @dataclass
@@ -125,12 +125,6 @@ def place_clip(skeleton, root: np.ndarray, rot: np.ndarray, x: float, y: float,
     return placed_root, placed_rot, headings + turn
 
 
-def warp_window(length: int, delta: int) -> np.ndarray:
-    """Thesis warping weights ``cos(pi/2 * t / Delta)`` for t = 0..length-1 (0 beyond Delta)."""
-    t = np.arange(length, dtype=np.float64)
-    return np.where(t <= delta, np.cos(0.5 * np.pi * t / max(delta, 1)), 0.0)
-
-
 def _stitch(root: np.ndarray, rot: np.ndarray, seam: int, lo: int, hi: int,
             delta: int = STITCH_FRAMES) -> None:
     """Stitch in place at ``seam`` (first frame of the later clip); [lo, hi) bound both clips.
@@ -139,29 +133,8 @@ def _stitch(root: np.ndarray, rot: np.ndarray, seam: int, lo: int, hi: int,
     the earlier clip is split: the earlier side is warped by +D/2, the later by -D/2, each faded
     with the thesis window, so the seam frames become consecutive samples of one motion.
     """
-    a, b = seam - 1, seam
-    if a < lo or b >= hi:
-        return
-    prev = max(a - 1, lo)
-    left = min(delta, a - lo)          # frames available before the seam (excluding a)
-    right = min(delta, hi - 1 - b)
-    # root translation
-    extrap = root[a] + (root[a] - root[prev])
-    d_root = root[b] - extrap
-    # rotations: q_b = q_e * exp(D)
-    q_a, q_p, q_b = rot[a], rot[prev], rot[b]
-    q_e = quat_mul(q_a, quat_mul(quat_inv(q_p), q_a))
-    d_rot = quat_log(quat_mul(quat_inv(q_e), q_b))          # (J, 3)
-    if left >= 0:
-        w = warp_window(left + 1, max(left, 1))[:, None]     # t = 0 at frame a
-        frames = np.arange(a, a - left - 1, -1)
-        root[frames] += 0.5 * d_root * w
-        rot[frames] = quat_mul(rot[frames], quat_exp(0.5 * d_rot[None] * w[:, :, None]))
-    if right >= 0:
-        w = warp_window(right + 1, max(right, 1))[:, None]
-        frames = np.arange(b, b + right + 1)
-        root[frames] -= 0.5 * d_root * w
-        rot[frames] = quat_mul(rot[frames], quat_exp(-0.5 * d_rot[None] * w[:, :, None]))
+    stitch_vectors(root, seam, lo, hi, delta)
+    stitch_rotations(rot, seam, lo, hi, delta)
 
 
 def _wrap(angle: np.ndarray) -> np.ndarray:
@@ -226,12 +199,13 @@ def player_motion(player: dict, library, frame_count: int,
     raw_positions = forward_positions(skeleton, root, rot)
     seams = [i.start for i in instances[1:] if 0 < i.start < frame_count]
     if stitch:
+        raw_root, raw_rot = root.copy(), rot.copy()
         starts = [0] + [min(max(i.start, 0), frame_count) for i in instances[1:]] + [frame_count]
         for k in range(1, len(instances)):
             _stitch(root, rot, starts[k], starts[k - 1], starts[k + 1])
         if lock_feet_at_seams:
             rot = lock_feet(skeleton, root, rot / np.linalg.norm(rot, axis=-1, keepdims=True),
-                            raw_positions, seams, STITCH_FRAMES)
+                            raw_root, raw_rot, starts, STITCH_FRAMES)
     rot /= np.linalg.norm(rot, axis=-1, keepdims=True)
     return PlayerMotion(player=pid, team=player.get("team", "offense"), root_positions=root,
                         rotations=rot, instances=instances, target_root=target,
