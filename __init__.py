@@ -1,7 +1,8 @@
 """Motion Grammar: the Blender extension entry point (no ``bl_info``; see blender_manifest.toml).
 
-``register()`` registers the UI packages in order: ``operators`` (which also registers the
-property groups they own) and then ``panels``; ``unregister()`` undoes it in reverse. Each of
+``register()`` registers, in order, the add-on preferences (``preferences``: synthesis and
+batch-render defaults), the ``operators`` (which also register the property groups they own)
+and then the ``panels``; ``unregister()`` undoes it in reverse. Each of
 those packages lists its modules in ``MODULES`` (see their docstrings for the convention).
 The engine ``motion_grammar_addon`` never imports ``bpy`` and needs no registration.
 """
@@ -14,9 +15,9 @@ log = logging.getLogger(__name__)
 
 
 def _ui_packages():
-    from . import operators, panels
+    from . import operators, panels, preferences
 
-    return (operators, panels)
+    return (preferences, operators, panels)
 
 
 def register() -> None:

@@ -1,7 +1,8 @@
 """Headless batch rendering of tactics diagrams: synthesise, build the scene, write the files.
 
-    blender -b [file.blend] --python batch_render.py -- --diagram PATH... --library LIB --out DIR
-        [--engine workbench|eevee|cycles] [--resolution WxH] [--samples N] [--seed N] [--frames]
+    blender -b [file.blend] --python-exit-code 1 --python batch_render.py -- --diagram PATH...
+        --library LIB --out DIR [--engine workbench|eevee|cycles] [--resolution WxH]
+        [--samples N] [--seed N] [--time-limit S] [--chains K] [--frames]
     python batch_render.py [--blend FILE.blend] --diagram PATH... --library LIB --out DIR ...
                                                                             (bpy module)
 
@@ -13,6 +14,20 @@ For every diagram ``NAME.json`` this writes ``NAME.plan.json``, ``NAME.blend`` a
 no ``--diagram`` the play sketched on the Tactics board of the opened .blend is rendered
 (``--plan`` renders existing plans without synthesising). A failing diagram is reported and
 the others still run. Exit code: 0 all succeeded, 1 some input failed, 2 bad command line.
+
+The open .blend (``blender -b FILE.blend``, or ``--blend FILE``) is where every job starts:
+its current scene, court and Tactics board; the first job uses it as it is in memory, later
+ones reopen FILE (``StartFile``). Without a file each job starts from an empty scene.
+
+Flags that are not given come from the open scene's own synthesis settings when it
+overrides the preferences, then the add-on preferences (when the extension is enabled in
+this Blender: seed, time limit, chains, engine, resolution, samples), then the built-in
+defaults (``resolve_settings``); the summary's first log line says which.
+
+Under Blender, ``--python`` runs this file as ``__main__``; the final ``sys.exit(code)``
+raises SystemExit, which Blender's ``BPY_run_filepath`` hands to Python's ``PyErr_Print``, and
+that ends the process with ``code``. ``--python-exit-code 1`` (before ``--python``) makes an
+exception that escapes the script fail the process too; without it Blender exits 0.
 """
 
 from __future__ import annotations
@@ -25,6 +40,7 @@ import logging
 import sys
 import time
 import traceback
+from dataclasses import dataclass
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parent
@@ -54,14 +70,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--library", default=None, metavar="LIB",
                    help="action library .mglib (default: the shipped sample library)")
     p.add_argument("--out", required=True, metavar="DIR", help="output folder")
-    p.add_argument("--engine", default="workbench", choices=("workbench", "eevee", "cycles"))
-    p.add_argument("--resolution", default="640x360", metavar="WxH")
+    # Defaults of None: resolved in ``resolve_settings`` from the open scene's override, the
+    # add-on preferences (when the extension is enabled in this Blender), else built in.
+    p.add_argument("--engine", default=None, choices=("workbench", "eevee", "cycles"),
+                   help="render engine (default: preferences, else workbench)")
+    p.add_argument("--resolution", default=None, metavar="WxH",
+                   help="render size (default: preferences, else 640x360)")
     p.add_argument("--samples", type=int, default=None, metavar="N",
-                   help="render samples (default 16 for Cycles/EEVEE, FXAA for Workbench)")
-    p.add_argument("--seed", type=int, default=0, metavar="N")
-    p.add_argument("--time-limit", type=float, default=10.0, metavar="S",
-                   help="synthesis time limit per diagram, seconds")
-    p.add_argument("--chains", type=int, default=4, metavar="K", help="tempering chains")
+                   help="render samples (default: preferences, else 16 for Cycles/EEVEE, "
+                        "FXAA for Workbench)")
+    p.add_argument("--seed", type=int, default=None, metavar="N",
+                   help="sampler seed (default: scene override, preferences, else 0)")
+    p.add_argument("--time-limit", type=float, default=None, metavar="S",
+                   help="synthesis time limit per diagram, seconds (default: scene override, "
+                        "preferences, else 10)")
+    p.add_argument("--chains", type=int, default=None, metavar="K",
+                   help="tempering chains (default: scene override, preferences, else 4)")
     p.add_argument("--grammar", default="basketball", help="grammar file or shipped name")
     p.add_argument("--frames", action="store_true", help="also write PNG frames")
     p.add_argument("--frame-step", type=int, default=1, metavar="N",
@@ -87,12 +111,69 @@ def _sub(name: str):
     return importlib.import_module(f"{PACKAGE}.{name}")
 
 
-def _reset_scene(bpy, start_file: str | None) -> None:
-    """Each job starts from the opened .blend (or an empty scene), never from the last job."""
-    if start_file:
-        bpy.ops.wm.open_mainfile(filepath=start_file)
-    else:
-        bpy.ops.wm.read_homefile(use_empty=True)
+@dataclass
+class StartFile:
+    """Where every job starts: the .blend that was open when the script began (``blender -b
+    FILE.blend``, or ``--blend``), in the scene that was current, else an empty scene.
+
+    The first job uses the open file as it is in memory (what ``blender -b FILE.blend
+    [-S SCENE] [--python-expr ...] --python batch_render.py`` left there); later jobs reopen
+    FILE from disk and select the same scene, so no job sees the previous one's play."""
+
+    filepath: str | None
+    scene: str | None
+    untouched: bool = True
+
+    @property
+    def name(self) -> str | None:
+        return Path(self.filepath).stem if self.filepath else None
+
+    def enter(self, bpy):
+        """Reset to the start state; returns the scene the job works in."""
+        if self.filepath is None:
+            bpy.ops.wm.read_homefile(use_empty=True)
+            return bpy.context.scene
+        if self.untouched:
+            self.untouched = False
+        else:
+            bpy.ops.wm.open_mainfile(filepath=self.filepath)
+        scene = bpy.data.scenes.get(self.scene) if self.scene else None
+        if scene is None:
+            return bpy.context.scene
+        window = bpy.context.window or next(iter(bpy.context.window_manager.windows), None)
+        if window is not None and window.scene != scene:
+            window.scene = scene          # context.scene / view_layer follow the window
+        if bpy.context.scene != scene:
+            log.warning("cannot make scene %r current (no window); using %r", scene.name,
+                        bpy.context.scene.name)
+            return bpy.context.scene
+        return scene
+
+
+def resolve_settings(args, prefs=None, scene_props=None) -> dict[str, str]:
+    """Fill in the flags that were not given, in this order: the open scene's own synthesis
+    settings when it overrides the preferences (Synthesis panel, *Use preferences* off), the
+    add-on preferences (when the extension is enabled in this Blender), the built-in
+    defaults. Returns where each value came from."""
+    pref_mod = _sub("preferences")
+    synth = pref_mod.synthesis_settings(scene_props, prefs)
+    render_defaults = pref_mod.batch_render_defaults(prefs)
+    render_source = "preferences" if prefs is not None else "built-in"
+    w, h = render_defaults.resolution
+    fallback = {"seed": (synth.seed, synth.source),
+                "time_limit": (synth.time_limit, synth.source),
+                "chains": (synth.chains, synth.source),
+                "engine": (render_defaults.engine, render_source),
+                "resolution": (f"{w}x{h}", render_source),
+                "samples": (render_defaults.samples, render_source)}
+    sources = {}
+    for name, (value, source) in fallback.items():
+        if getattr(args, name) is None:
+            setattr(args, name, value)
+            sources[name] = source
+        else:
+            sources[name] = "command line"
+    return sources
 
 
 def synthesise(diagram, library, args):
@@ -125,15 +206,14 @@ def animate(path: Path, library, args) -> tuple[dict, bool]:
     return result.plan, result.feasible
 
 
-def run_one(bpy, name: str, source: Path | None, library, args, start_file: str | None,
+def run_one(bpy, name: str, source: Path | None, library, args, start: StartFile,
             plan: dict | None = None, script: Path | None = None) -> dict:
     """One diagram (or sketch, or plan) -> NAME.plan.json, NAME.blend, NAME.mp4."""
     out = Path(args.out)
     row = {"name": name, "ok": False, "feasible": None, "frames": 0, "seconds": 0.0,
            "synth_s": 0.0, "render_s": 0.0, "message": ""}
     t0 = time.perf_counter()
-    _reset_scene(bpy, start_file)
-    scene = bpy.context.scene
+    scene = start.enter(bpy)
     if script is not None:
         t = time.perf_counter()
         plan, feasible = animate(script, library, args)
@@ -147,7 +227,7 @@ def run_one(bpy, name: str, source: Path | None, library, args, start_file: str 
             if not read.ok:
                 raise _sub("motion_grammar_addon.errors").DiagramError(
                     "the Tactics sketch cannot be read",
-                    where=start_file or "open scene",
+                    where=start.filepath or "open scene",
                     problems=[p.message for p in read.problems],
                     hint="; ".join(p.message for p in read.problems))
             diagram = read.diagram
@@ -191,9 +271,10 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     try:
         args = parser.parse_args(_script_args(argv))
-        _ = tuple(int(v) for v in args.resolution.lower().split("x"))
-        if len(_) != 2:
-            raise ValueError
+        if args.resolution is not None:
+            _ = tuple(int(v) for v in args.resolution.lower().split("x"))
+            if len(_) != 2:
+                raise ValueError
     except SystemExit as exc:
         return 2 if exc.code else 0
     except ValueError:
@@ -211,7 +292,17 @@ def main(argv: list[str] | None = None) -> int:
         bpy.ops.wm.open_mainfile(filepath=str(Path(args.blend).resolve()))
     errors = _sub("motion_grammar_addon.errors")
     lib_mod = _sub("motion_grammar_addon.library")
-    start_file = bpy.data.filepath or None
+    start = StartFile(bpy.data.filepath or None,
+                      bpy.context.scene.name if bpy.context.scene is not None else None)
+    prefs = _sub("preferences").find_addon_preferences(bpy.context.preferences)
+    sources = resolve_settings(args, prefs, getattr(bpy.context.scene, "mg_synthesis", None))
+    try:
+        _sub("blender_io.render").parse_resolution(args.resolution)
+    except ValueError as exc:
+        print(f"batch_render.py: error: --resolution: {exc}", file=sys.stderr)
+        return 2
+    log.info("settings: %s", ", ".join(f"{k.replace('_', '-')} {getattr(args, k)} ({v})"
+                                       for k, v in sources.items()))
     bpy.context.preferences.filepaths.save_version = 0    # re-runs overwrite, no NAME.blend1
     Path(args.out).mkdir(parents=True, exist_ok=True)
     try:
@@ -233,23 +324,22 @@ def main(argv: list[str] | None = None) -> int:
         except (OSError, json.JSONDecodeError) as exc:
             jobs.append((path.stem, path, {"__error__": f"{path}: cannot read plan: {exc}"}))
     if not jobs:
-        if start_file is None:
+        if start.filepath is None:
             print("batch_render.py: error: give --diagram PATH... (or open a .blend with a "
                   "Tactics sketch: blender -b FILE.blend --python batch_render.py -- ...)",
                   file=sys.stderr)
             return 2
-        jobs.append((Path(start_file).stem, None, None))
+        jobs.append((start.name, None, None))
     rows = []
     for name, source, plan in jobs:
         try:
             if plan is not None and "__error__" in plan:
                 raise errors.MotionGrammarError(plan["__error__"])
             if plan is not None and "__script__" in plan:
-                rows.append(run_one(bpy, name, None, library, args, start_file,
-                                    script=source))
+                rows.append(run_one(bpy, name, None, library, args, start, script=source))
                 continue
             rows.append(run_one(bpy, name, source if plan is None else None, library, args,
-                                start_file, plan))
+                                start, plan))
         except errors.MotionGrammarError as exc:
             detail = "; ".join(getattr(exc, "problems", []) or []) or str(exc)
             print(f"batch_render.py: {name}: {exc}", file=sys.stderr)

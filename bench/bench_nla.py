@@ -6,7 +6,12 @@
    stitched motion, keys written in bulk through ``actions.write_action``): goal <= 2 s.
    Baseline in the same run: a naive writer that inserts the same keys one by one with
    ``keyframe_points.insert`` (run on a few characters, reported per key and extrapolated).
-2. Preview render seconds per frame at 640x360 for Workbench and Cycles (16 samples).
+2. Seam smoothness on the evaluated rigs: per-joint displacement per frame (p99) at the steps
+   across seams against the steps inside clips and the clips' own motion next to the seams,
+   with the Stitch/Warp baked into the strips and without it (``stitch=False``). The bench
+   plan joins unrelated clips (every 7th clip id), so its seams are harder than a
+   synthesised plan's (tests/blender/test_scene_seams.py bounds those).
+3. Preview render seconds per frame at 640x360 for Workbench and Cycles (16 samples).
 """
 
 from __future__ import annotations
@@ -81,6 +86,43 @@ def naive_write(skeleton, root, rot, name, rest, actions_mod, options=frozenset(
     return action, slot
 
 
+def _seam_p99(library, plan, motions, rigs, poses, nla) -> tuple[float, float, float, int]:
+    names = list(library.skeleton.names)
+    scene = bpy.context.scene
+    frames = range(nla.FRAME_OFFSET, nla.FRAME_OFFSET + int(plan["frame_count"]))
+    evaluated = nla.evaluated_joint_positions(scene, {p: r.name for p, r in rigs.items()},
+                                              names, frames)
+    seam, inside, near = [], [], []
+    for pid, m in motions.items():
+        first = max(0, m.instances[0].start)
+        last = min(int(plan["frame_count"]) - 1, m.instances[-1].end)
+        s, i = nla.seam_step_speeds(evaluated[pid], m.seams, first=first, last=last,
+                                    clear=poses.STITCH_FRAMES + 6)
+        seam.append(s)
+        inside.append(i)
+        near.append(nla.near_seam_speeds(m.raw_positions, m.seams))
+    seam, inside, near = (np.concatenate(x) for x in (seam, inside, near))
+    return (100 * np.percentile(seam, 99), 100 * np.percentile(inside, 99),
+            100 * np.percentile(near, 99), seam.shape[0])
+
+
+def seam_line(library, plan, motions, rigs, poses, nla, rest) -> str:
+    """Seam vs clip joint speeds on the evaluated rigs, with and without the Stitch/Warp."""
+    seam, inside, near, n = _seam_p99(library, plan, motions, rigs, poses, nla)
+    plain = poses.player_motions(plan, library, stitch=False)
+    for pid, m in plain.items():
+        nla.write_player_track(rigs[pid], library.skeleton, m, "Bench", int(plan["frame_count"]),
+                               rest)
+    raw_seam, raw_inside, _, _ = _seam_p99(library, plan, plain, rigs, poses, nla)
+    for pid, m in motions.items():        # put the stitched tracks back
+        nla.write_player_track(rigs[pid], library.skeleton, m, "Bench", int(plan["frame_count"]),
+                               rest)
+    return (f"seams on the evaluated rigs ({n} seam steps), joint speed p99 cm/frame: "
+            f"seam {seam:.1f} vs inside clips {inside:.1f} (x{seam / inside:.2f}) and clips "
+            f"next to the seams {near:.1f} (x{seam / near:.2f}); without the Stitch/Warp: "
+            f"seam {raw_seam:.1f} (x{raw_seam / raw_inside:.2f} inside clips)")
+
+
 def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--characters", type=int, default=10)
@@ -137,6 +179,8 @@ def main() -> int:
         print(f"NLA naive per-key, {label}: {naive_n} characters measured -> "
               f"{per_char_naive * args.characters:.2f} s for {args.characters} (extrapolated); "
               f"naive / bulk = {per_char_naive / per_char_bulk:.1f}x")
+
+    print(seam_line(library, plan, motions, rigs, poses, nla, rest))
 
     if not args.no_render:
         play = importlib.import_module(f"{PACKAGE}.blender_io.play")

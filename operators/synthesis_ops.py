@@ -10,6 +10,10 @@ in the operator's one undo step; a failed or cancelled run changes nothing. In b
 
 Update re-synthesises from the plan stored in the scene by the last run (``init=``), so an edit
 of the sketch keeps what still fits.
+
+Chains, time limit and seed come from the add-on preferences (``preferences.py``) unless the
+scene overrides them (``use_preferences`` off; setting a scene value turns it off):
+``run_settings``. The settings of the last run are kept in ``last_settings``.
 """
 
 from __future__ import annotations
@@ -19,12 +23,39 @@ from pathlib import Path
 
 import bpy
 
+from .. import preferences
 from ..blender_io import nla, play as play_mod, render
 from ..blender_io.synthesis_job import JobInputs, SynthesisJob
 from ..motion_grammar_addon.errors import MotionGrammarError
 from ._common import CancelJobOperator, JobOperator, report_error, set_status_bar
 
 log = logging.getLogger(__name__)
+
+
+_OVERRIDABLE = ("chains", "time_limit", "seed")
+
+
+def _use_preferences_changed(self, context) -> None:
+    """Turning the override on: the scene's values start from the current preferences."""
+    if self.use_preferences:
+        return
+    prefs = preferences.addon_preferences(context)
+    if prefs is not None:
+        for name in _OVERRIDABLE:
+            setattr(self, name, getattr(prefs, name))
+
+
+def _overrides(name: str):
+    """Update callback of a scene value: setting it (panel or Python) makes the scene override
+    the preferences; the other values are taken over from the preferences, so the effective
+    settings change only in the value that was set."""
+    def update(self, context) -> None:
+        if not self.use_preferences:
+            return
+        value = getattr(self, name)
+        self.use_preferences = False       # copies the preferences into all three
+        setattr(self, name, value)
+    return update
 
 
 class MOTIONGRAMMAR_PG_synthesis(bpy.types.PropertyGroup):
@@ -38,11 +69,13 @@ class MOTIONGRAMMAR_PG_synthesis(bpy.types.PropertyGroup):
     library_file: bpy.props.StringProperty(
         name="Library", subtype='FILE_PATH',
         description="Action library (.mglib); empty: the scene's library, else the shipped one")
-    chains: bpy.props.IntProperty(name="Chains", default=4, min=1, max=16,
-                                  description="Parallel tempering chains")
-    time_limit: bpy.props.FloatProperty(name="Time limit", default=10.0, min=0.5, max=600.0,
-                                        unit='TIME_ABSOLUTE', subtype='TIME_ABSOLUTE')
-    seed: bpy.props.IntProperty(name="Seed", default=0, min=0)
+    use_preferences: bpy.props.BoolProperty(
+        name="Use preferences", default=True, update=_use_preferences_changed,
+        description="Run with the add-on preferences' chains, time limit and seed. Off: this "
+                    "scene's own values (setting one of them turns this off)")
+    chains: preferences.chains_property(update=_overrides("chains"))
+    time_limit: preferences.time_limit_property(update=_overrides("time_limit"))
+    seed: preferences.seed_property(update=_overrides("seed"))
     running: bpy.props.BoolProperty(default=False, options={'SKIP_SAVE'})
     cancel_requested: bpy.props.BoolProperty(default=False, options={'SKIP_SAVE'})
     iteration: bpy.props.IntProperty(default=0, options={'SKIP_SAVE'})
@@ -51,6 +84,8 @@ class MOTIONGRAMMAR_PG_synthesis(bpy.types.PropertyGroup):
     status: bpy.props.StringProperty(default="")
     last_feasible: bpy.props.BoolProperty(default=False)
     last_violations: bpy.props.IntProperty(default=0)
+    last_settings: bpy.props.StringProperty(
+        default="", description="Chains, time limit and seed of the last run, and their source")
 
 
 def settings(context) -> MOTIONGRAMMAR_PG_synthesis:
@@ -88,8 +123,16 @@ def _diagram(context, props):
     return read.diagram
 
 
+def run_settings(context) -> preferences.SynthesisSettings:
+    """Chains, time limit and seed the next run gets: the scene's override, else the add-on
+    preferences (``preferences.synthesis_settings``)."""
+    return preferences.synthesis_settings(settings(context),
+                                          preferences.addon_preferences(context))
+
+
 def job_inputs(context, *, update: bool) -> JobInputs:
     props = settings(context)
+    run = run_settings(context)
     init = None
     if update:
         init = nla.stored_plan(context.scene)
@@ -97,8 +140,7 @@ def job_inputs(context, *, update: bool) -> JobInputs:
             raise MotionGrammarError("there is no earlier plan in this scene",
                                      where="Update", hint="press Synthesize first")
     return JobInputs(diagram=_diagram(context, props), library=_library(context, props),
-                     seed=props.seed, time_limit=props.time_limit, chains=props.chains,
-                     init=init)
+                     seed=run.seed, time_limit=run.time_limit, chains=run.chains, init=init)
 
 
 def apply_result(context, job: SynthesisJob) -> str:
@@ -167,6 +209,7 @@ class _SynthesisBase(JobOperator):
             return None
         props = settings(context)
         reset_progress(props)
+        props.last_settings = run_settings(context).describe()
         job = SynthesisJob(inputs).start()
         props.running = True
         return job

@@ -74,11 +74,15 @@ _INSTALL_SCRIPT = textwrap.dedent("""
     lib = bpy.context.scene.motion_grammar_library
     result["clips"] = [(c.name, c.terminal, c.length) for c in lib.clips]
     result["module_file"] = sys.modules[module].__file__
-    result["registered_before_disable"] = [hasattr(bpy.types, n) for n in
-                                           ("MOTIONGRAMMAR_PT_library", "MOTION_GRAMMAR_OT_import_bvh")]
+    prefs = bpy.context.preferences.addons[module].preferences
+    prefs_class = type(prefs)
+    result["prefs"] = [prefs_class.bl_idname, prefs.chains, prefs.time_limit, prefs.seed]
+    names = ("MOTIONGRAMMAR_PT_library", "MOTION_GRAMMAR_OT_import_bvh")
+    result["registered_before_disable"] = [hasattr(bpy.types, n) for n in names] + [
+        prefs_class.is_registered]
     addon_utils.disable(module, default_set=True)
-    result["registered_after_disable"] = [hasattr(bpy.types, n) for n in
-                                          ("MOTIONGRAMMAR_PT_library", "MOTION_GRAMMAR_OT_import_bvh")]
+    result["registered_after_disable"] = [hasattr(bpy.types, n) for n in names] + [
+        prefs_class.is_registered]
     result["uninstall"] = sorted(bpy.ops.extensions.package_uninstall(
         repo_index=index, pkg_id="motion_grammar"))
     result["installed_dir_after"] = os.path.isdir(
@@ -108,7 +112,8 @@ def test_install_enable_run_disable_uninstall(package, tmp_path, shared_mocap):
     assert str(home) in result["module_file"]          # the installed copy, not the repo
     assert result["operator"] == ["FINISHED"]
     assert result["clips"] == [["16_11_1:0-133:walk", "walk", 134]]
-    assert result["registered_before_disable"] == [True, True]
-    assert result["registered_after_disable"] == [False, False]
+    assert result["prefs"] == ["bl_ext.user_default.motion_grammar", 4, 10.0, 0]
+    assert result["registered_before_disable"] == [True, True, True]
+    assert result["registered_after_disable"] == [False, False, False]
     assert result["uninstall"] == ["FINISHED"]
     assert result["installed_dir_after"] is False

@@ -54,7 +54,7 @@ def test_batch_render_bad_command_line_is_exit_2(tmp_path):
 def test_demo_road_from_a_fresh_copy(tmp_path, engine):
     """The README demo: sample .blend with a sketched play -> video, shipped library only."""
     clone = tmp_path / "clone"
-    for item in ("__init__.py", "blender_manifest.toml", "batch_render.py"):
+    for item in ("__init__.py", "blender_manifest.toml", "batch_render.py", "preferences.py"):
         shutil.copy2(REPO / item, clone / item) if clone.exists() else (
             clone.mkdir(), shutil.copy2(REPO / item, clone / item))
     for folder in ("motion_grammar_addon", "blender_io", "operators", "panels", "sample_blends"):
