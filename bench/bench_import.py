@@ -3,12 +3,21 @@
 Rows: an SNU folder of annotated takes (ours: the Library panel's folder import, .lab
 labels, one clip Action per labelled segment; Blender: every BVH take of that folder), and
 for each data set (cmu16 cm, CMU mb2 in CMU units at 120 fps, SNU cm) a few files imported
-as whole-take clips (ours: parse, metres/Z-up, clip features, transition costs, one slotted
-Action per file with bulk keys, the .mglib written). Blender's side is
-``import_anim.bvh`` per file (armature + action per file, native rotations). Both run into
-an empty scene in this process (files already in the page cache; small rows: best of
-``--repeat`` alternating runs); it prints seconds per side and the ratio Blender / ours, and
-where our time goes.
+as whole-take clips (ours: parse, metres/Z-up, 30 fps, clip features, transition costs, the
+reference armature, one slotted Action per clip with bulk keys, the .mglib written with
+stored members as the import writes it). Blender's side is ``import_anim.bvh`` per file
+(armature + action per file, native rotations). Both run into an empty scene in this
+process (files already in the page cache; small rows: best of ``--repeat`` alternating
+runs); it prints seconds per side and the ratio Blender / ours, and where our time goes:
+engine build (of which the MOTION text parse, numpy's ``loadtxt``), Blender Actions (of
+which the keyframe writes through RNA: ``keyframe_points.add`` and two ``foreach_set`` per
+F-Curve), and the .mglib save.
+
+What bounds the small rows: our import costs a per-value text parse (numpy's C parser,
+about 60-90 ns a value here) and a per-key RNA write (about 70 ns a key on 4.5: ``co`` and
+``interpolation`` go item by item, BezTriple has no raw access), plus fixed costs per file
+and per F-Curve; Blender's importer costs its per-frame Python. Six short cmu16 takes
+(120 frames, 127 F-Curves each) leave Blender little per-frame work to lose against.
 
 Run: ``make bench`` (isolated HOME/TMPDIR) or
 ``.venv/bin/python bench/bench_import.py [--files-per-set N]``.
@@ -107,23 +116,50 @@ def _labelled_takes(snu: Path, limit: int | None) -> tuple[Path, list[Path]]:
     return root, files
 
 
+class _Timed:
+    """Seconds spent in ``owner.name`` while installed (a context manager)."""
+
+    def __init__(self, owner, name: str) -> None:
+        self.owner, self.name, self.seconds = owner, name, 0.0
+        self.original = getattr(owner, name)
+
+    def __enter__(self) -> "_Timed":
+        def timed(*args, **kwargs):
+            start = time.perf_counter()
+            try:
+                return self.original(*args, **kwargs)
+            finally:
+                self.seconds += time.perf_counter() - start
+        setattr(self.owner, self.name, timed)
+        return self
+
+    def __exit__(self, *_exc) -> None:
+        setattr(self.owner, self.name, self.original)
+
+
 def _phases(label: str, entries: list[tuple[str, str, str]]) -> None:
     """Where our import spends its time (engine build, Actions, library file)."""
-    from motion_grammar.blender_io import library_store
+    from motion_grammar.blender_io import actions, library_store
+    from motion_grammar.motion_grammar_addon.motion import bvh
 
     bpy.ops.wm.read_homefile(use_empty=True)
     scene = bpy.context.scene
     library_store.add_sources(scene, entries)
-    t0 = time.perf_counter()
-    library = library_store.build_engine_library(scene)
-    t1 = time.perf_counter()
-    library_store.store_library(scene, library)
-    t2 = time.perf_counter()
-    library.save(Path(tempfile.mkdtemp(prefix="mg_bench_lib_")) / "lib.mglib")
+    with _Timed(bvh, "_parse_motion_block") as parse:
+        t0 = time.perf_counter()
+        library = library_store.build_engine_library(scene)
+        t1 = time.perf_counter()
+    with _Timed(actions, "_write_curves") as curves:
+        library_store.store_library(scene, library)
+        t2 = time.perf_counter()
+    library.save(Path(tempfile.mkdtemp(prefix="mg_bench_lib_")) / "lib.mglib", compress=False)
     t3 = time.perf_counter()
-    print(f"phases of {label}: engine build {t1 - t0:.2f} s, "
-          f"Blender Actions {t2 - t1:.2f} s ({library.num_clips} clips, "
-          f"{library.num_frames} frames), .mglib save {t3 - t2:.2f} s")
+    keys = sum(len(fc.keyframe_points) for a in bpy.data.actions
+               for fc in a.layers[0].strips[0].channelbags[0].fcurves)
+    print(f"phases of {label}: engine build {t1 - t0:.3f} s (text parse {parse.seconds:.3f}), "
+          f"Blender Actions {t2 - t1:.3f} s (F-Curves and keys {curves.seconds:.3f}; "
+          f"{library.num_clips} clips, {library.num_frames} frames, {keys} keys), "
+          f".mglib save {t3 - t2:.3f} s")
 
 
 def main() -> int:
@@ -174,12 +210,13 @@ def main() -> int:
                 continue
             total_ours += ours
             total_blender += theirs
-            print(f"{label:16} {count:5d} {frames:7d} {ours:8.2f} {theirs:10.2f} {theirs / ours:6.1f}x")
+            print(f"{label:16} {count:5d} {frames:7d} {ours:8.3f} {theirs:10.3f} {theirs / ours:6.1f}x")
         print(f"RATIO blender/ours = {total_blender / total_ours:.1f} "
               f"(ours {total_ours:.2f} s, blender {total_blender:.2f} s)")
         _phases("the snu .lab folder", [('FOLDER', str(snu_root), "")])
-        snu_files = [f for f in sorted(DATASETS["snu"][0].glob("s_*.bvh"))][: args.files_per_set]
-        _phases("the snu files", [('FILE', str(f), "walk") for f in snu_files])
+        for name, pattern in (("snu", "s_*.bvh"), ("cmu16", "*.bvh")):
+            files = sorted(DATASETS[name][0].glob(pattern))[: args.files_per_set]
+            _phases(f"the {name} files", [('FILE', str(f), "walk") for f in files])
     finally:
         addon.unregister()
     return 0

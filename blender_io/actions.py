@@ -6,6 +6,9 @@ translation channels, ``location`` (3 curves). Keys are added with ``keyframe_po
 filled with ``foreach_set`` (no per-key Python), so this works the same on 4.5 and on 5.0,
 where ``Action.fcurves`` is gone. The conversion from the engine's local quaternions is exact
 (see ``armature.py``): ``p_j = C_j^-1 q_j C_j``, ``l_j = C_j^-1 (t_j - offset_j)``.
+For the many clips of a library, ``write_clip_actions`` converts all their frames in one
+pass and gathers one key table. What remains per key is Blender's: ``keyframe_points.add``
+and the two ``foreach_set`` go item by item through RNA (about 70 ns a key on 4.5).
 
 ``placed_motion_arrays`` lets the NLA side (helper H) put a clip at a court position and
 heading before writing it.
@@ -39,35 +42,61 @@ class PoseChannels:
     moving: np.ndarray               # (J,) bool: joints whose location is keyed
 
 
+def _conjugation_matrices(c: np.ndarray) -> np.ndarray:
+    """``(J, 4, 4)``: the linear maps ``q -> c_j^-1 q c_j`` of unit quaternions ``c (J, 4)``
+    (columns = the images of the basis quaternions), so one batched matrix product converts
+    every frame of every joint."""
+    basis = np.eye(4)
+    return np.stack([quat_mul(quat_mul(quat_conj(c), basis[b][None]), c) for b in range(4)],
+                    axis=-1)
+
+
 def pose_channels(skeleton, root_positions: np.ndarray, rotations: np.ndarray,
                   joint_translations: np.ndarray | None = None,
-                  frames: armature_mod.RestFrames | None = None) -> PoseChannels:
-    """Convert engine arrays (court frame, metres) to pose-bone channels, vectorised."""
+                  frames: armature_mod.RestFrames | None = None, *,
+                  normalize: bool = False) -> PoseChannels:
+    """Convert engine arrays (court frame, metres) to pose-bone channels, vectorised.
+
+    ``p_j = C_j^-1 q_j C_j`` is one 4x4 matrix per joint applied to all frames at once
+    (the same values as two quaternion products, to rounding), and only keyed joints get a
+    location (``l_j = C_j^-1 (t_j - offset_j)``; the other rows are zero). ``normalize``
+    is for quaternions that are not exactly unit (the library's float32 ones): the map keeps
+    norms, so they are normalised on its output, where that is cheapest.
+    """
     frames = frames or armature_mod.rest_frames(skeleton)
     rot = np.asarray(rotations, dtype=np.float64)
     num_frames, num_joints = rot.shape[:2]
-    c = matrix_to_quat(frames.rotations)                       # (J, 4)
-    quats = quat_mul(quat_mul(quat_conj(c)[None], rot), c[None])
+    conj = _conjugation_matrices(matrix_to_quat(frames.rotations))        # (J, 4, 4)
+    by_joint = np.matmul(conj, rot.transpose(1, 2, 0))                     # (J, 4, F)
+    if normalize:
+        by_joint /= np.sqrt(np.einsum("jkf,jkf->jf", by_joint, by_joint))[:, None, :]
     # hemisphere continuity so sub-frame interpolation never takes the long way round
-    flip = np.einsum("fjk,fjk->fj", quats[1:], quats[:-1]) < 0.0
-    sign = np.ones((num_frames, num_joints))
     if num_frames > 1:
-        sign[1:] = np.cumprod(np.where(flip, -1.0, 1.0), axis=0)
-    quats *= sign[..., None]
+        flip = np.einsum("jkf,jkf->jf", by_joint[:, :, 1:], by_joint[:, :, :-1]) < 0.0
+        if flip.any():
+            sign = np.ones((num_joints, num_frames))
+            sign[:, 1:] = np.cumprod(np.where(flip, -1.0, 1.0), axis=1)
+            by_joint *= sign[:, None, :]
+    quats = by_joint.transpose(2, 0, 1)                                    # (F, J, 4) view
     offsets = np.asarray(skeleton.offsets, dtype=np.float64)
     parents = np.asarray(skeleton.parents)
-    trans = np.broadcast_to(offsets, (num_frames, num_joints, 3)).copy()
-    moving = np.zeros(num_joints, dtype=bool)
+    has = np.zeros(num_joints, dtype=bool)        # joints whose translation channels move
+    jt = None
     if joint_translations is not None:
         jt = np.asarray(joint_translations, dtype=np.float64)
         has = ~np.all(np.isclose(jt, offsets[None]), axis=(0, 2))
-        trans[:, has] = jt[:, has]
-        moving |= has
     roots = np.flatnonzero(parents < 0)
-    trans[:, roots[0]] = np.asarray(root_positions, dtype=np.float64)   # engine: one root
+    moving = has.copy()
     moving[roots] = True
-    delta = trans - offsets[None]
-    locations = np.einsum("jba,fjb->fja", frames.rotations, delta)   # C_j^T @ delta
+    locations = np.zeros((num_frames, num_joints, 3))
+    for j in np.flatnonzero(moving):
+        if j == roots[0]:                                                  # engine: one root
+            trans = np.asarray(root_positions, dtype=np.float64)
+        elif has[j]:
+            trans = jt[:, j]
+        else:
+            continue                                                       # at rest: zero
+        locations[:, j] = (trans - offsets[j]) @ frames.rotations[j]      # C_j^T @ delta
     return PoseChannels(quaternions=quats, locations=locations, moving=moving)
 
 
@@ -98,24 +127,40 @@ def placed_motion_arrays(motion, target_xy: tuple[float, float], target_heading:
     return placed_root, rotations
 
 
-def _curve_table(skeleton, channels: PoseChannels) -> tuple[list[tuple[int, str, int]], np.ndarray]:
-    """Every F-Curve to write as ``(joint, data path, array index)`` and its values (K, F)."""
+def _curve_specs(skeleton, moving: np.ndarray) -> tuple[list[tuple[int, str, int]],
+                                                       np.ndarray, np.ndarray]:
+    """Every F-Curve to write as ``(joint, data path, array index)``, with the joint and the
+    channel (0-3 quaternion w, x, y, z; 4-6 location x, y, z) of each."""
     specs: list[tuple[int, str, int]] = []
-    joint_index: list[int] = []
-    component: list[int] = []                 # 0-3 quaternion w, x, y, z; 4-6 location x, y, z
     for j, joint in enumerate(skeleton.names):
         base = f'pose.bones["{bpy.utils.escape_identifier(joint)}"]'
-        for k in range(4):
-            specs.append((j, base + ".rotation_quaternion", k))
-            joint_index.append(j)
-            component.append(k)
-        if channels.moving[j]:
-            for k in range(3):
-                specs.append((j, base + ".location", k))
-                joint_index.append(j)
-                component.append(4 + k)
-    pose = np.concatenate([channels.quaternions, channels.locations], axis=2)   # (F, J, 7)
-    return specs, pose[:, joint_index, component].T      # one gather instead of K slices
+        specs += [(j, base + ".rotation_quaternion", k) for k in range(4)]
+        if moving[j]:
+            specs += [(j, base + ".location", k) for k in range(3)]
+    joint_index = np.array([j for j, path, _k in specs], dtype=np.int64)
+    component = np.array([k + (4 if path.endswith("location") else 0) for _j, path, k in specs],
+                         dtype=np.int64)
+    return specs, joint_index, component
+
+
+def _curve_values(channels: PoseChannels, joint_index: np.ndarray,
+                  component: np.ndarray) -> np.ndarray:
+    """Key values ``(K, F)`` float32 of the curves ``(joint_index, component)``: one gather per
+    channel kind from the frame-last views (contiguous rows for ``pose_channels`` output)."""
+    quats = np.moveaxis(channels.quaternions, 0, -1)          # (J, 4, F)
+    locs = np.moveaxis(channels.locations, 0, -1)             # (J, 3, F)
+    out = np.empty((len(joint_index), quats.shape[-1]), dtype=np.float32)
+    rot = component < 4
+    out[rot] = quats[joint_index[rot], component[rot]]
+    if not rot.all():
+        out[~rot] = locs[joint_index[~rot], component[~rot] - 4]
+    return out
+
+
+def _curve_table(skeleton, channels: PoseChannels) -> tuple[list[tuple[int, str, int]], np.ndarray]:
+    """Every F-Curve to write as ``(joint, data path, array index)`` and its values (K, F)."""
+    specs, joint_index, component = _curve_specs(skeleton, channels.moving)
+    return specs, _curve_values(channels, joint_index, component)
 
 
 def write_action(skeleton, root_positions: np.ndarray, rotations: np.ndarray, name: str, *,
@@ -149,30 +194,69 @@ def write_channels(skeleton, channels: PoseChannels, name: str, *, frame_start: 
     co = np.empty((len(specs), num_frames, 2), dtype=np.float32)
     co[:, :, 0] = frame_start + np.arange(num_frames, dtype=np.float32)
     co[:, :, 1] = values
+    return _write_curves(skeleton, specs, co, name, interpolation=interpolation,
+                         slot_name=slot_name,
+                         signature=signature or armature_mod.skeleton_signature(skeleton))
+
+
+def write_clip_actions(skeleton, channels: PoseChannels, clips: list[tuple[str, slice]], *,
+                       frame_start: int = 1, interpolation: str = "LINEAR",
+                       slot_name: str = "Motion", signature: str | None = None):
+    """One Action per ``(name, rows)`` of pose channels converted once for many clips.
+
+    The same Actions as ``write_channels(slice_channels(channels, rows), name)`` for each
+    clip, but the key table of all frames is gathered in one numpy pass. Returns an
+    iterator of ``(action, slot)``: each Action is written when the iterator reaches it
+    (so a caller can report progress between clips).
+    """
+    specs, joint_index, component = _curve_specs(skeleton, channels.moving)
+    num_rows = channels.quaternions.shape[0]
+    co = np.empty((len(specs), num_rows, 2), dtype=np.float32)
+    co[:, :, 1] = _curve_values(channels, joint_index, component)
+    signature = signature or armature_mod.skeleton_signature(skeleton)
+
+    def written():
+        for name, rows in clips:
+            count = len(range(*rows.indices(num_rows)))
+            co[:, rows, 0] = frame_start + np.arange(count, dtype=np.float32)
+            yield _write_curves(skeleton, specs, co[:, rows], name, interpolation=interpolation,
+                                slot_name=slot_name, signature=signature)
+    return written()
+
+
+def _write_curves(skeleton, specs: list[tuple[int, str, int]], co: np.ndarray, name: str, *,
+                  interpolation: str, slot_name: str, signature: str):
+    """The Action of curves ``specs`` with keys ``co (K, F, 2)`` (frame, value) float32."""
+    num_frames = co.shape[1]
     # a list: foreach_set on an enum takes Python ints fastest (numpy int32 is slower here)
     interp = [_INTERPOLATION[interpolation]] * num_frames
     bezier = interpolation == "BEZIER"
-
     action = bpy.data.actions.new(name)
     slot = action.slots.new(id_type='OBJECT', name=slot_name)
     bag = action.layers.new("Layer").strips.new(type='KEYFRAME').channelbag(slot, ensure=True)
-    groups = {}
-    for (j, path, index), curve_co in zip(specs, co):
-        if _NEW_TAKES_GROUP:   # 5.0: one call makes the curve inside its bone's group
-            fc = bag.fcurves.new(path, index=index, group_name=skeleton.names[j])
-        else:
+    new = bag.fcurves.new
+    names = skeleton.names
+    if _NEW_TAKES_GROUP:   # 5.0: one call makes the curve inside its bone's group
+        curves = [new(path, index=index, group_name=names[j]) for j, path, index in specs]
+    else:
+        new_group = bag.groups.new
+        groups = {}
+        curves = []
+        for j, path, index in specs:
             group = groups.get(j)
             if group is None:
-                group = groups[j] = bag.groups.new(skeleton.names[j])
-            fc = bag.fcurves.new(path, index=index)
+                group = groups[j] = new_group(names[j])
+            fc = new(path, index=index)
             fc.group = group
+            curves.append(fc)
+    for fc, curve_co in zip(curves, co):
         kps = fc.keyframe_points
         kps.add(num_frames)
         kps.foreach_set("co", curve_co.ravel())
         kps.foreach_set("interpolation", interp)
         if bezier:
             fc.update()
-    action["mg_skeleton_signature"] = signature or armature_mod.skeleton_signature(skeleton)
+    action["mg_skeleton_signature"] = signature
     return action, slot
 
 

@@ -18,6 +18,7 @@ axis as close to world up as possible (world -Y, the Blender front, for vertical
 from __future__ import annotations
 
 import logging
+import math
 from dataclasses import dataclass
 
 import bpy
@@ -81,6 +82,11 @@ def _subtree_sizes(kids: list[list[int]]) -> np.ndarray:
     return sizes
 
 
+def _norm(v: np.ndarray) -> float:
+    """``np.linalg.norm`` of a 3-vector (the same ``sqrt(v . v)``) without its overhead."""
+    return math.sqrt(v.dot(v))
+
+
 def _bone_directions(skeleton, heads: np.ndarray, min_length: float) -> tuple[np.ndarray, np.ndarray]:
     """Unit direction and length of each bone: toward its main child, end site or parent."""
     parents = np.asarray(skeleton.parents)
@@ -96,19 +102,19 @@ def _bone_directions(skeleton, heads: np.ndarray, min_length: float) -> tuple[np
         node = j
         # follow the largest subtree until a joint that is not on top of this one
         while kids[node]:
-            main = max(kids[node], key=lambda c: (sizes[c], np.linalg.norm(heads[c] - heads[node])))
-            if np.linalg.norm(heads[main] - heads[j]) > eps:
+            main = max(kids[node], key=lambda c: (sizes[c], _norm(heads[c] - heads[node])))
+            if _norm(heads[main] - heads[j]) > eps:
                 target = heads[main]
                 break
             node = main
         if target is None and j in end_sites:
             tip = heads[j] + np.asarray(end_sites[j], dtype=np.float64)
-            if np.linalg.norm(tip - heads[j]) > eps:
+            if _norm(tip - heads[j]) > eps:
                 target = tip
         if target is not None:
             vec = target - heads[j]
-            lengths[j] = max(float(np.linalg.norm(vec)), min_length)
-            dirs[j] = vec / np.linalg.norm(vec)
+            lengths[j] = max(float(_norm(vec)), min_length)
+            dirs[j] = vec / _norm(vec)
         else:
             p = parents[j]
             dirs[j] = dirs[p] if p >= 0 else np.array([0.0, 0.0, 1.0])
@@ -120,8 +126,10 @@ def _orientation(y_axis: np.ndarray) -> np.ndarray:
     """Rotation whose Y column is ``y_axis`` and whose Z column is nearest world up (or front)."""
     ref = _WORLD_UP if abs(float(y_axis @ _WORLD_UP)) < 0.9 else _WORLD_FRONT
     z = ref - (ref @ y_axis) * y_axis
-    z /= np.linalg.norm(z)
-    x = np.cross(y_axis, z)
+    z /= _norm(z)
+    x = np.array([y_axis[1] * z[2] - y_axis[2] * z[1],      # np.cross(y_axis, z)
+                  y_axis[2] * z[0] - y_axis[0] * z[2],
+                  y_axis[0] * z[1] - y_axis[1] * z[0]])
     return np.stack([x, y_axis, z], axis=1)
 
 
@@ -136,14 +144,15 @@ def rest_frames(skeleton) -> RestFrames:
 
 
 def build_armature(skeleton, name: str = "MG_Reference", *, collection=None,
-                   context=None) -> bpy.types.Object:
+                   context=None, frames: RestFrames | None = None) -> bpy.types.Object:
     """Create an armature object for ``skeleton`` at the origin, rest pose = zero pose.
 
     Bone names are the joint names; the armature data records the joint order and the
     skeleton signature so ``actions`` and ``library_store`` can find the matching rig.
+    ``frames`` are ``rest_frames(skeleton)`` when the caller already has them.
     """
     context = context or bpy.context
-    frames = rest_frames(skeleton)
+    frames = frames or rest_frames(skeleton)
     arm = bpy.data.armatures.new(name)
     obj = bpy.data.objects.new(name, arm)
     (collection or context.scene.collection).objects.link(obj)

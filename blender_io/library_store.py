@@ -6,7 +6,12 @@ What is stored, so that reopening the file restores the library without the sour
   Action), the list of imported sources, the skeleton (JSON), fps, the reference armature and
   the path of the engine library file (``.mglib``) written at the last import;
 - one Action per clip (fake user, so it survives without users), slotted, bulk keyed
-  (``actions.write_action``), tagged with ``mg_clip_id``.
+  (``actions.write_action``), tagged with ``mg_clip_id``. The clip table names its Action
+  (``action_name``; ``clip.action`` looks it up) instead of holding an ID pointer: the
+  depsgraph follows ID pointers in scene properties and keeps an evaluated copy of every
+  Action they reach, which for a library nobody is playing doubled its memory and made every
+  depsgraph rebuild (the first one after each import) copy all of its keys. Files that
+  stored the pointer are migrated on load (``migrate_clip_pointers``).
 
 Importing again rebuilds the engine library from *all* recorded sources (one build, so the
 transition costs cover every clip) and only writes Actions for clips not yet in the table:
@@ -58,7 +63,16 @@ class MG_LibraryClip(bpy.types.PropertyGroup):
     partner: StringProperty(name="Partner", description="Partner clip id (pass/catch, ...)")
     ball_hand: StringProperty(name="Ball hand")
     events_json: StringProperty(name="Events", description="Event frames from clip start (JSON)")
-    action: PointerProperty(name="Action", type=bpy.types.Action)
+    action_name: StringProperty(name="Action", description="Name of the clip's Action")
+
+    @property
+    def action(self):
+        """The clip's Action (by name; a renamed one is found by its ``mg_clip_id`` tag)."""
+        return _clip_action(self)
+
+    @action.setter
+    def action(self, value) -> None:
+        self.action_name = value.name if value is not None else ""
 
 
 class MG_LibrarySource(bpy.types.PropertyGroup):
@@ -86,6 +100,19 @@ class MG_LibraryProps(bpy.types.PropertyGroup):
                                     search=lambda self, context, text: _terminals_like(self, text))
 
 
+def _clip_action(item):
+    actions = bpy.data.actions
+    found = actions.get(item.action_name) if item.action_name else None
+    if found is not None:
+        return found
+    legacy = item.get("action")            # a file written before the table held names
+    if isinstance(legacy, bpy.types.Action):
+        return legacy
+    if not item.action_name:
+        return None
+    return next((a for a in actions if a.get(CLIP_ID_PROP) == item.name), None)
+
+
 def _terminals_like(lib_props, text: str) -> list[str]:
     """Terminals of the library containing ``text`` (suggestions for the list filter)."""
     found = sorted({c.terminal for c in lib_props.clips})
@@ -99,13 +126,32 @@ def register() -> None:
     bpy.types.Scene.motion_grammar_library = PointerProperty(type=MG_LibraryProps)
     if keep_library_beside_blend not in bpy.app.handlers.save_pre:
         bpy.app.handlers.save_pre.append(keep_library_beside_blend)
+    if migrate_clip_pointers not in bpy.app.handlers.load_post:
+        bpy.app.handlers.load_post.append(migrate_clip_pointers)
 
 
 def unregister() -> None:
+    if migrate_clip_pointers in bpy.app.handlers.load_post:
+        bpy.app.handlers.load_post.remove(migrate_clip_pointers)
     if keep_library_beside_blend in bpy.app.handlers.save_pre:
         bpy.app.handlers.save_pre.remove(keep_library_beside_blend)
     if hasattr(bpy.types.Scene, "motion_grammar_library"):
         del bpy.types.Scene.motion_grammar_library
+
+
+@bpy.app.handlers.persistent
+def migrate_clip_pointers(*_args) -> None:
+    """Turn the clip table's Action pointers of older files into names (see module doc)."""
+    if not hasattr(bpy.types.Scene, "motion_grammar_library"):
+        return
+    for scene in bpy.data.scenes:
+        for item in props(scene).clips:
+            legacy = item.get("action")
+            if legacy is None:
+                continue
+            if isinstance(legacy, bpy.types.Action) and not item.action_name:
+                item.action_name = legacy.name
+            del item["action"]
 
 
 @bpy.app.handlers.persistent
@@ -283,14 +329,16 @@ def _collection(scene):
     return coll
 
 
-def ensure_reference(scene, skeleton) -> bpy.types.Object:
-    """The scene's reference armature for ``skeleton`` (built once)."""
+def ensure_reference(scene, skeleton, frames=None) -> bpy.types.Object:
+    """The scene's reference armature for ``skeleton`` (built once; ``frames``: its
+    ``armature.rest_frames`` when the caller has them)."""
     lib_props = props(scene)
     ref = lib_props.reference
     if ref is not None and ref.name in scene.objects and ref.type == 'ARMATURE' \
             and ref.data.get(armature_mod.SIGNATURE_PROP) == armature_mod.skeleton_signature(skeleton):
         return ref
-    ref = armature_mod.build_armature(skeleton, REFERENCE_NAME, collection=_collection(scene))
+    ref = armature_mod.build_armature(skeleton, REFERENCE_NAME, collection=_collection(scene),
+                                      frames=frames)
     lib_props.reference = ref
     return ref
 
@@ -348,7 +396,7 @@ def import_sources(scene, entries: list[tuple[str, str, str]], *, units: str = "
         raise
     report = store_library(scene, library, progress=progress)
     target = Path(bpy.path.abspath(library_file)) if library_file else default_library_file(scene)
-    saved = library.save(target)
+    saved = library.save(target, compress=False)   # stored members: fast, same format
     lib_props.library_file = str(saved)
     report.library_file = str(saved)
     return report
@@ -361,15 +409,9 @@ def store_library(scene, library, progress: Progress | None = None) -> ImportRep
     _check_skeleton(lib_props, library.skeleton, store)
     lib_props.skeleton_json = json.dumps(store.skeleton_to_json(library.skeleton))
     lib_props.fps = float(library.fps)
-    ensure_reference(scene, library.skeleton)
     frames = armature_mod.rest_frames(library.skeleton)
+    ensure_reference(scene, library.skeleton, frames)
     signature = armature_mod.skeleton_signature(library.skeleton)
-    # one vectorised conversion for every frame of the library, sliced per clip below
-    rotations = library.rotations.astype(np.float64)
-    rotations /= np.linalg.norm(rotations, axis=-1, keepdims=True)
-    channels = actions_mod.pose_channels(library.skeleton,
-                                         library.root_positions.astype(np.float64), rotations,
-                                         None, frames)
     present = {c.name for c in lib_props.clips if c.action is not None}
     report = ImportReport(terminals=library.terminals(),
                           thin_terminals=dict(library.thin_terminals),
@@ -387,11 +429,9 @@ def store_library(scene, library, progress: Progress | None = None) -> ImportRep
             lib_props.clips.remove(k)
             report.removed += 1
     index_of = {c.name: k for k, c in enumerate(lib_props.clips)}   # indices: add() may move items
-    for n, i in enumerate(todo):
+    written = _clip_actions(library, todo, frames, signature)
+    for n, (i, (action, _slot)) in enumerate(zip(todo, written)):
         clip = library.clips[i]
-        action, _slot = actions_mod.write_channels(
-            library.skeleton, actions_mod.slice_channels(channels, library.rows(i)),
-            ACTION_PREFIX + clip.clip_id, slot_name=REFERENCE_NAME, signature=signature)
         action.use_fake_user = True
         action[CLIP_ID_PROP] = clip.clip_id
         k = index_of.get(clip.clip_id)
@@ -409,6 +449,23 @@ def store_library(scene, library, progress: Progress | None = None) -> ImportRep
     report.total = len(lib_props.clips)
     log.info("library of scene %s: %s", scene.name, report.message())
     return report
+
+
+def _clip_actions(library, todo: list[int], frames, signature: str):
+    """The Actions of clips ``todo``: one vectorised conversion of every library frame to
+    pose channels and one key table (``actions.write_clip_actions``), then one Action per
+    clip, written as the returned iterator reaches it. All frames, as before: the hemisphere
+    continuity of the quaternion keys runs through the library's frame arrays, so a clip's
+    keys do not depend on which clips are new.
+    """
+    if not todo:
+        return iter(())
+    channels = actions_mod.pose_channels(library.skeleton,
+                                         library.root_positions.astype(np.float64),
+                                         library.rotations, None, frames, normalize=True)
+    clips = [(ACTION_PREFIX + library.clips[i].clip_id, library.rows(i)) for i in todo]
+    return actions_mod.write_clip_actions(library.skeleton, channels, clips,
+                                          slot_name=REFERENCE_NAME, signature=signature)
 
 
 def load_library_file(scene, path: Path, progress: Progress | None = None) -> ImportReport:
@@ -458,7 +515,7 @@ def rebuild(scene, progress: Progress | None = None) -> ImportReport:
         return report
     target = Path(bpy.path.abspath(lib_props.library_file)) if lib_props.library_file \
         else default_library_file(scene)
-    lib_props.library_file = str(library.save(target))
+    lib_props.library_file = str(library.save(target, compress=False))
     report.library_file = lib_props.library_file
     return report
 

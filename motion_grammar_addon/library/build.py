@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import LabelError, LibraryError
-from ..motion.bvh import has_converter_tpose, read_bvh
+from ..motion.bvh import BVHData, has_converter_tpose, read_bvh_data
 from ..motion.facing import HIP_NAME_PAIRS, _normalise, heading_angles
 from ..motion.fk import forward_kinematics
 from ..motion.motion import Motion
@@ -67,16 +67,47 @@ class _Take:
                           self.source_frames - 1)
 
 
+def _whole_frame_step(source_fps: float, fps: float) -> int:
+    """``k`` when resampling ``source_fps -> fps`` only picks every k-th frame (120 -> 30: 4;
+    an exactly whole ratio, so ``resample`` lands on whole frames all along), else 0."""
+    ratio = source_fps / fps
+    return int(ratio) if ratio > 1.0 and ratio == round(ratio) else 0
+
+
+def _picked_frames(data: BVHData, step: int, fps: float) -> Motion:
+    """``resample(data.motion(), fps)`` for a whole-frame ``step``, converting only the kept
+    frames' Euler angles (per frame, so the same values). Positions are formed as
+    ``resample`` forms them (``p[i] + 0 * (p[i + 1] - p[i])``), down to the sign of a zero."""
+    rows = np.arange(0, data.num_frames, step)
+    motion = data.motion(rows, fps=fps)
+    root_next, translations_next = data.positions(np.minimum(rows + 1, data.num_frames - 1))
+    motion.root_positions = motion.root_positions + 0.0 * (root_next - motion.root_positions)
+    if motion.joint_translations is not None:
+        motion.joint_translations = motion.joint_translations + 0.0 * (
+            translations_next - motion.joint_translations)
+    return motion
+
+
 def _load_take(path: Path, units: str, fps: float) -> _Take:
-    motion = read_bvh(path)
-    unit = guess_unit(motion.skeleton) if units == "auto" else units
+    data = read_bvh_data(path)
+    unit = guess_unit(data.skeleton) if units == "auto" else units
     if unit not in UNIT_SCALE:
         raise LibraryError(f"unknown units {unit!r}", hint=f"use one of {sorted(UNIT_SCALE)} or auto")
-    court = to_court_frame(motion, UNIT_SCALE[unit])
-    if abs(court.fps - fps) > 1e-6:
-        log.info("%s: resampling %g -> %g fps", path.name, court.fps, fps)
-        court = resample(court, fps)
-    return _Take(court, motion.fps, motion.num_frames, has_converter_tpose(motion))
+    step = _whole_frame_step(data.fps, fps) if abs(data.fps - fps) > 1e-6 else 0
+    if step:
+        log.info("%s: resampling %g -> %g fps", path.name, data.fps, fps)
+        # picking frames commutes with the per-frame change of units and axes: pick first,
+        # so the conversions run on the kept frames only
+        court = to_court_frame(_picked_frames(data, step, fps), UNIT_SCALE[unit])
+        tpose = has_converter_tpose(data.motion(slice(0, 2)))
+    else:
+        motion = data.motion()
+        tpose = has_converter_tpose(motion)
+        court = to_court_frame(motion, UNIT_SCALE[unit])
+        if abs(court.fps - fps) > 1e-6:
+            log.info("%s: resampling %g -> %g fps", path.name, court.fps, fps)
+            court = resample(court, fps)
+    return _Take(court, data.fps, data.num_frames, tpose)
 
 
 def _take_headings(take: Motion) -> np.ndarray:

@@ -51,7 +51,7 @@ def compute_features(root_positions: np.ndarray, rotations: np.ndarray, headings
     Every clip must have at least 2 frames (velocities need two).
     """
     root = np.asarray(root_positions, dtype=np.float64)
-    rot = quat_normalize(np.asarray(rotations, dtype=np.float64))
+    rotations = np.asarray(rotations)
     head = np.asarray(headings, dtype=np.float64)
     offsets = np.asarray(offsets, dtype=np.int64)
     lengths = np.asarray(lengths, dtype=np.int64)
@@ -75,9 +75,10 @@ def compute_features(root_positions: np.ndarray, rotations: np.ndarray, headings
     displacement = local[last, :2]
     heading_change = local[last, 2]
 
-    # Boundary frames: rows (first, second) and (second-to-last, last) of every clip.
+    # Boundary frames: rows (first, second) and (second-to-last, last) of every clip; only
+    # those rows are normalised (row by row, so the values are those of normalising all).
     def frame_pose(rows: np.ndarray) -> np.ndarray:
-        pose = rot[rows].copy()
+        pose = quat_normalize(rotations[rows])
         pose[:, 0] = quat_mul(yaw_quat(-head[rows]), pose[:, 0])   # root without heading
         return pose
 

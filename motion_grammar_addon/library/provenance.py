@@ -39,16 +39,26 @@ class ProvenanceRecorder:
 
     def __init__(self) -> None:
         self._tables: dict[Path, tuple[Path, dict[str, dict]] | None] = {}
+        self._folders: dict[Path, Path] = {}          # folder as given -> resolved
+        self._names: dict[Path, str] = {}
         self.rows: dict[str, dict] = {}
 
     def _table(self, folder: Path):
-        key = folder.resolve()
+        key = self._folders.get(folder)
+        if key is None:
+            key = self._folders[folder] = folder.resolve()
         if key not in self._tables:
             self._tables[key] = find_provenance_table(folder)
         return self._tables[key]
 
     def name(self, path: Path) -> str:
         """Stable name of a source file: its provenance path, else ``<folder>/<file>``."""
+        found = self._names.get(path)
+        if found is None:
+            found = self._names[path] = self._name(path)
+        return found
+
+    def _name(self, path: Path) -> str:
         found = self._table(path.parent)
         if found is not None:
             base, _rows = found

@@ -1,9 +1,14 @@
-"""The ``.mglib`` file: one compressed numpy ``.npz`` with a JSON header.
+"""The ``.mglib`` file: one numpy ``.npz`` with a JSON header.
 
 The header (array ``header``, UTF-8 JSON bytes) carries the format name and version, the
 skeleton, fps, the clip table, provenance and the build report; the frame and feature arrays
 are float32. Loading reads only numpy arrays (``allow_pickle=False``), so a library file
 cannot run code. Unknown formats or versions are refused with a clear message.
+
+The members are deflate-compressed (``library build``, the shipped file) or stored
+(``compress=False``: the Blender import writes its library file on every import, and
+compressing mocap floats costs more than the rest of a small import for about 25 % of the
+size). Both are the same format version: ``np.load`` reads either, old files included.
 """
 
 from __future__ import annotations
@@ -45,8 +50,11 @@ def skeleton_from_json(data: dict) -> Skeleton:
                     end_sites={int(k): np.asarray(v) for k, v in data.get("end_sites", {}).items()})
 
 
-def save_library(library: ActionLibrary, path: Path) -> Path:
-    """Write ``library`` to ``path`` (``.mglib`` appended when missing); returns the path."""
+def save_library(library: ActionLibrary, path: Path, *, compress: bool = True) -> Path:
+    """Write ``library`` to ``path`` (``.mglib`` appended when missing); returns the path.
+
+    ``compress=False`` stores the arrays without deflate (same format, faster to write).
+    """
     path = Path(path)
     if path.suffix != SUFFIX:
         path = path.with_name(path.name + SUFFIX)
@@ -68,7 +76,7 @@ def save_library(library: ActionLibrary, path: Path) -> Path:
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         with tmp.open("wb") as handle:
-            np.savez_compressed(handle, **arrays)
+            (np.savez_compressed if compress else np.savez)(handle, **arrays)
         tmp.replace(path)
     except OSError as exc:
         if tmp.parent.is_dir():

@@ -1,9 +1,11 @@
 """BVH reader and writer.
 
-The HIERARCHY is small and parsed token by token (with line numbers for errors); the MOTION
-block is parsed in one pass by numpy's C text parser, and the Euler -> quaternion conversion
-runs once per rotation order over all frames and joints. Only when that fast path finds a
-problem does a per-line Python scan run, to name the exact line, column and token.
+The HIERARCHY of a plainly written file (one statement per line, as every exporter writes
+it) is read line by line without bookkeeping; anything else goes to the token-by-token parser
+that tracks line numbers for its errors. The MOTION block is parsed in one pass by numpy's C
+text parser, and the Euler -> quaternion conversion runs once per rotation order over all
+frames and joints. Only when a fast path finds a problem does the slower path run, to name
+the exact line, column and token.
 
 Values stay in file units and axes (see :mod:`.units` for metres and the Z-up court frame).
 """
@@ -12,8 +14,10 @@ from __future__ import annotations
 
 import io
 import logging
+import math
 import re
 import warnings
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -198,6 +202,98 @@ def _parse_hierarchy(tokens: _Tokens) -> Skeleton:
                     end_sites)
 
 
+def _fast_hierarchy(text: str) -> Skeleton | None:
+    """The skeleton of a HIERARCHY written one statement per line, or None.
+
+    Accepts only lines ``HIERARCHY``, ``ROOT|JOINT name [{]``, ``{``, ``OFFSET x y z``,
+    ``CHANNELS n c1 .. cn``, ``End Site [{]``, ``}`` and blank lines, in the BVH grammar's
+    order, with one-word joint names. On those the result equals :func:`_parse_hierarchy`'s;
+    anything else (including every error) returns None so that the line-numbered parser
+    runs and names the problem.
+    """
+    names: list[str] = []
+    parents: list[int] = []
+    offsets: list[tuple[float, float, float]] = []
+    channels: list[tuple[str, ...]] = []
+    end_sites: dict[int, np.ndarray] = {}
+    seen: set[str] = set()
+    stack: list[int] = []
+    canonical = _CANONICAL_CHANNEL
+    isfinite = math.isfinite
+    # states: 0 before HIERARCHY, 1 expect ROOT, 2 expect '{' of a joint, 3 expect its OFFSET,
+    # 4 CHANNELS / JOINT / End / '}', 5 JOINT / End / '}', 6 expect '{' of an End Site,
+    # 7 expect its OFFSET, 8 expect its '}', 9 hierarchy closed
+    state = 0
+    try:
+        for line in text.splitlines():
+            toks = line.split()
+            if not toks:
+                continue
+            head = toks[0].upper()
+            if state == 0:
+                if len(toks) != 1 or head != "HIERARCHY":
+                    return None
+                state = 1
+            elif state in (1, 4, 5) and head in ("ROOT", "JOINT"):
+                if (head == "ROOT") != (state == 1) or not 2 <= len(toks) <= 3:
+                    return None
+                name = toks[1]
+                if name == "{" or name in seen or (len(toks) == 3 and toks[2] != "{"):
+                    return None
+                seen.add(name)
+                names.append(name)
+                parents.append(stack[-1] if stack else -1)
+                channels.append(())
+                stack.append(len(names) - 1)
+                state = 3 if len(toks) == 3 else 2
+            elif state in (2, 6):
+                if len(toks) != 1 or toks[0] != "{":
+                    return None
+                state += 1
+            elif state in (3, 7):
+                if len(toks) != 4 or head != "OFFSET":
+                    return None
+                offset = (float(toks[1]), float(toks[2]), float(toks[3]))
+                if not (isfinite(offset[0]) and isfinite(offset[1]) and isfinite(offset[2])):
+                    return None
+                if state == 3:
+                    offsets.append(offset)
+                    state = 4
+                else:
+                    end_sites[stack[-1]] = np.array(offset)
+                    state = 8
+            elif state == 4 and head == "CHANNELS":
+                count = int(toks[1])
+                if count < 0 or len(toks) != 2 + count:
+                    return None
+                chans = tuple(canonical[c.lower()] for c in toks[2:])
+                if len(set(chans)) != count:
+                    return None
+                channels[-1] = chans
+                state = 5
+            elif state in (4, 5) and head == "END":
+                if not 2 <= len(toks) <= 3 or toks[1].upper() != "SITE" \
+                        or (len(toks) == 3 and toks[2] != "{") or stack[-1] in end_sites:
+                    return None
+                state = 7 if len(toks) == 3 else 6
+            elif state in (4, 5, 8) and toks[0] == "}":
+                if len(toks) != 1:
+                    return None
+                if state == 8:
+                    state = 5
+                else:
+                    stack.pop()
+                    state = 5 if stack else 9
+            else:
+                return None
+    except (ValueError, KeyError, IndexError):
+        return None
+    if state != 9:
+        return None
+    return Skeleton(names, np.array(parents), np.array(offsets).reshape(-1, 3), channels,
+                    end_sites)
+
+
 _HEADER_PATTERNS = {"Frames": r"Frames", "Frame Time": r"Frame\s*Time"}
 
 
@@ -281,11 +377,9 @@ def _parse_motion_block(data: bytes, first_line: int, frames: int, channels: int
     return values
 
 
-def _values_to_motion(skeleton: Skeleton, values: np.ndarray, fps: float, name: str) -> Motion:
-    frames = values.shape[0]
-    J = skeleton.num_joints
-    rotations = np.empty((frames, J, 4))
-    columns = np.ascontiguousarray(values.T)                 # (channels, F): one row per channel
+def _channel_layout(skeleton: Skeleton):
+    """Where each joint's channels sit in a MOTION row: rotation columns grouped by rotation
+    order, position columns per joint, and the joints without rotation channels."""
     column = 0
     by_order: dict[str, tuple[list[int], list[list[int]]]] = {}
     position_columns: dict[int, list[tuple[int, int]]] = {}  # joint -> [(axis, column)]
@@ -304,12 +398,14 @@ def _values_to_motion(skeleton: Skeleton, values: np.ndarray, fps: float, name: 
             cols.append(rot_cols)
         else:
             unrotated.append(j)
-    for order, (joints, cols) in by_order.items():
-        angles = columns[np.array(cols).T]                   # (len(order), Jg, F)
-        quats = euler_components_to_quat(angles, order)      # (4, Jg, F)
-        rotations[:, joints] = quats.transpose(2, 1, 0)
-    if unrotated:
-        rotations[:, unrotated] = (1.0, 0.0, 0.0, 0.0)
+    return by_order, position_columns, unrotated
+
+
+def _positions(skeleton: Skeleton, columns: np.ndarray, position_columns: dict,
+               frames: int) -> tuple[np.ndarray, np.ndarray | None]:
+    """Root positions ``(F, 3)`` and, when a non-root joint has position channels, every
+    joint's translation ``(F, J, 3)``, from channel-major ``columns``."""
+    J = skeleton.num_joints
     root = np.empty((frames, 3))
     root[:] = skeleton.offsets[0] if J else 0.0
     for axis, col in position_columns.get(0, []):
@@ -321,7 +417,55 @@ def _values_to_motion(skeleton: Skeleton, values: np.ndarray, fps: float, name: 
         for j, pairs in position_columns.items():
             for axis, col in pairs:
                 translations[:, j, axis] = columns[col]
+    return root, translations
+
+
+def _values_to_motion(skeleton: Skeleton, values: np.ndarray, fps: float, name: str) -> Motion:
+    frames = values.shape[0]
+    J = skeleton.num_joints
+    rotations = np.empty((frames, J, 4))
+    columns = np.ascontiguousarray(values.T)                 # (channels, F): one row per channel
+    by_order, position_columns, unrotated = _channel_layout(skeleton)
+    for order, (joints, cols) in by_order.items():
+        angles = columns[np.array(cols).T]                   # (len(order), Jg, F)
+        quats = euler_components_to_quat(angles, order)      # (4, Jg, F)
+        rotations[:, joints] = quats.transpose(2, 1, 0)
+    if unrotated:
+        rotations[:, unrotated] = (1.0, 0.0, 0.0, 0.0)
+    root, translations = _positions(skeleton, columns, position_columns, frames)
     return Motion(skeleton, root, rotations, fps, translations, name=name)
+
+
+@dataclass(eq=False)
+class BVHData:
+    """A parsed BVH file before its Euler angles become quaternions.
+
+    ``values (F, channels)`` are the MOTION rows in file units and axes (every line parsed
+    and checked). ``motion(frames)`` converts only the frames asked for, so a caller that
+    keeps every 4th frame (120 -> 30 fps) converts a quarter of them, with the same values.
+    """
+
+    skeleton: Skeleton
+    values: np.ndarray
+    fps: float
+    name: str
+
+    @property
+    def num_frames(self) -> int:
+        return int(self.values.shape[0])
+
+    def motion(self, frames: np.ndarray | slice | None = None, fps: float | None = None) -> Motion:
+        """Frames ``frames`` (default all) as a :class:`Motion` at ``fps`` (default the file's)."""
+        values = self.values if frames is None else self.values[frames]
+        return _values_to_motion(self.skeleton, values, self.fps if fps is None else fps,
+                                 self.name)
+
+    def positions(self, frames: np.ndarray | slice | None = None):
+        """Only ``Motion.root_positions`` and ``Motion.joint_translations`` of ``frames``."""
+        values = self.values if frames is None else self.values[frames]
+        columns = np.ascontiguousarray(values.T)
+        return _positions(self.skeleton, columns, _channel_layout(self.skeleton)[1],
+                          values.shape[0])
 
 
 class _Header:
@@ -338,13 +482,23 @@ class _Header:
             raise BVHError("not a BVH file: binary data", where=f"{source}:1",
                            hint="a BVH file is text starting with HIERARCHY")
         motion_line = data.count(b"\n", 0, match.start()) + 1 if match else None
-        tokens = _Tokens(header_text, source, motion_line)
-        self.skeleton = _parse_hierarchy(tokens)
+        skeleton = _fast_hierarchy(header_text) if match else None
+        if skeleton is None:           # unusual layout or an error: the line-numbered parser
+            tokens = _Tokens(header_text, source, motion_line)
+            skeleton = _parse_hierarchy(tokens)
+        self.skeleton = skeleton
         if match is None or motion_line is None:
             raise BVHError("missing 'MOTION' section after the hierarchy",
                            where=f"{source}:{tokens.current_line()}", hint="the file is truncated")
-        # The rest of the MOTION line, then the 'Frames:' and 'Frame Time:' lines, then frames.
-        lines = data[match.end():].split(b"\n", 3)
+        # The rest of the MOTION line, then the 'Frames:' and 'Frame Time:' lines, then frames
+        # (``data[match.end():].split(b"\n", 3)`` without copying the frame lines twice).
+        starts = [match.end()]
+        while len(starts) < 4:
+            newline = data.find(b"\n", starts[-1])
+            if newline < 0:
+                break
+            starts.append(newline + 1)
+        lines = [data[a:b - 1] for a, b in zip(starts, starts[1:])] + [data[starts[-1]:]]
         if len(lines) < 3:
             raise BVHError("truncated MOTION header, expected 'Frames:' and 'Frame Time:'",
                            where=f"{source}:{motion_line}", hint="the file is truncated")
@@ -372,16 +526,19 @@ class _Header:
         self.first_frame_line = time_line + 1
 
 
-def parse_bvh(data: bytes, source: str = "<bvh>") -> Motion:
-    """Parse BVH file contents; ``source`` names the file in errors."""
+def parse_bvh_data(data: bytes, source: str = "<bvh>") -> BVHData:
+    """Parse BVH file contents up to the channel values; ``source`` names the file in errors."""
     header = _Header(data, source)
     values = _parse_motion_block(header.body, header.first_frame_line, header.frames,
                                  header.skeleton.num_channels, source, header.frames_line)
-    motion = _values_to_motion(header.skeleton, values, _snap_fps(header.frame_time),
-                               Path(source).stem)
-    log.debug("read %s: %d joints, %d frames at %g fps", source,
-              header.skeleton.num_joints, motion.num_frames, motion.fps)
-    return motion
+    log.debug("read %s: %d joints, %d frames at %g fps", source, header.skeleton.num_joints,
+              values.shape[0], _snap_fps(header.frame_time))
+    return BVHData(header.skeleton, values, _snap_fps(header.frame_time), Path(source).stem)
+
+
+def parse_bvh(data: bytes, source: str = "<bvh>") -> Motion:
+    """Parse BVH file contents; ``source`` names the file in errors."""
+    return parse_bvh_data(data, source).motion()
 
 
 def _read_bytes(path: Path) -> bytes:
@@ -394,8 +551,13 @@ def _read_bytes(path: Path) -> bytes:
 
 def read_bvh(path: str | Path) -> Motion:
     """Read a BVH file in its own units and axes. Raises :class:`BVHError` (``file:line``)."""
+    return read_bvh_data(path).motion()
+
+
+def read_bvh_data(path: str | Path) -> BVHData:
+    """:func:`read_bvh` up to the channel values (see :class:`BVHData`)."""
     path = Path(path)
-    return parse_bvh(_read_bytes(path), str(path))
+    return parse_bvh_data(_read_bytes(path), str(path))
 
 
 def read_bvh_skeleton(path: str | Path) -> tuple[Skeleton, int, float]:

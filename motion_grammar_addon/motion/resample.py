@@ -20,9 +20,12 @@ def sample_at(motion: Motion, frame_positions: np.ndarray) -> Motion:
     t = s - i0
     root = motion.root_positions[i0] + t[:, None] * (motion.root_positions[i1]
                                                      - motion.root_positions[i0])
-    rot = quat_slerp(motion.rotations[i0], motion.rotations[i1], t[:, None])
     exact = t == 0.0
-    rot[exact] = motion.rotations[i0[exact]]
+    if exact.all():                        # whole frames only (120 -> 30 fps): no slerp
+        rot = motion.rotations[i0]
+    else:
+        rot = quat_slerp(motion.rotations[i0], motion.rotations[i1], t[:, None])
+        rot[exact] = motion.rotations[i0[exact]]
     jt = None
     if motion.joint_translations is not None:
         a, b = motion.joint_translations[i0], motion.joint_translations[i1]

@@ -275,3 +275,34 @@ def test_reimport_after_relabelling_drops_stale_clips(tmp_path, shared_mocap, mg
     assert sorted(c.terminal for c in _lib().clips) == ["idle", "run"]
     assert sorted(a.name for a in bpy.data.actions if a.name.startswith("MG:")) == \
         sorted("MG:" + c.name for c in _lib().clips)
+
+
+def test_clip_table_names_actions_and_old_pointers_migrate(prefixed_files, tmp_path, mg):
+    """The clip table refers to its Actions by name, so the depsgraph keeps no evaluated copy
+    of a library nobody plays; a file whose table held ID pointers is migrated on load."""
+    folder = prefixed_files[0].parent
+    assert bpy.ops.motion_grammar.import_bvh(
+        source='FILES', directory=str(folder), files=[{"name": p.name} for p in prefixed_files]
+    ) == {'FINISHED'}
+    lib = _lib()
+    names = [c.action.name for c in lib.clips]
+    assert names == ["MG:" + c.name for c in lib.clips] == [c.action_name for c in lib.clips]
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    assert not [i for i in depsgraph.ids if isinstance(i, bpy.types.Action)]
+    # a renamed Action is still found through its clip id tag
+    lib.clips[0].action.name = "renamed by hand"
+    assert lib.clips[0].action is bpy.data.actions["renamed by hand"]
+    lib.clips[0].action.name = names[0]
+    # the layout of older files: an ID pointer "action" per clip, no name
+    for clip in lib.clips:
+        action = clip.action
+        clip.action_name = ""
+        clip["action"] = action
+    blend = tmp_path / "old_layout.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(blend))
+    bpy.ops.wm.open_mainfile(filepath=str(blend))
+    lib = _lib()
+    assert [c.action_name for c in lib.clips] == names
+    assert all("action" not in c.keys() for c in lib.clips)
+    assert [c.action.name for c in lib.clips] == names
+    assert bpy.ops.motion_grammar.preview_clip(index=1) == {'FINISHED'}

@@ -233,3 +233,52 @@ def test_crlf_error_line_numbers(tmp_path: Path) -> None:
     with pytest.raises(BVHError) as info:
         read_bvh(path)
     assert info.value.where.endswith(":20")
+
+
+def test_plain_hierarchies_take_the_fast_path_with_the_same_skeleton(shared_mocap: Path) -> None:
+    """Files written one statement per line skip the line-numbered token parser; the
+    skeleton is the same, and any other layout still goes through it."""
+    from motion_grammar_addon.motion import bvh
+
+    def both(text: str):
+        return bvh._fast_hierarchy(text), bvh._parse_hierarchy(bvh._Tokens(text, "t.bvh"))
+
+    paths = [shared_mocap / f for f in ("snu_basketball/motion/s_003_1_1.bvh",
+                                        "cmu_mb2/06_01.bvh", "cmu16_30fps_cm/16_11_1.bvh")]
+    texts = [p.read_bytes().split(b"MOTION")[0].decode() for p in paths]
+    texts.append(SMALL.split("MOTION")[0])
+    for text in texts:
+        fast, slow = both(text)
+        assert fast is not None
+        assert fast.names == slow.names and fast.channels == slow.channels
+        assert fast.parents.tobytes() == slow.parents.tobytes()
+        assert fast.offsets.tobytes() == slow.offsets.tobytes()
+        assert {k: v.tobytes() for k, v in fast.end_sites.items()} == \
+            {k: v.tobytes() for k, v in slow.end_sites.items()}
+    head = SMALL.split("MOTION")[0]
+    for unusual in (head.replace("ROOT Hips\n{", "ROOT Hips {"),              # still plain
+                    head.replace("JOINT Spine", "JOINT Upper Spine"),         # two-word name
+                    head.replace("  {\n    OFFSET 0 10 0", "  { OFFSET 0 10 0"),
+                    head.replace("OFFSET 0 10 0", "OFFSET 0 ten 0"),          # errors too
+                    head.replace("JOINT Spine", "JOINT Hips")):
+        fast = bvh._fast_hierarchy(unusual)
+        if fast is not None:
+            assert fast.names == bvh._parse_hierarchy(bvh._Tokens(unusual, "t.bvh")).names
+    assert bvh._fast_hierarchy(head.replace("JOINT Spine", "JOINT Upper Spine")) is None
+    assert bvh._fast_hierarchy(head.replace("OFFSET 0 10 0", "OFFSET 0 ten 0")) is None
+    assert bvh._fast_hierarchy(head.replace("JOINT Spine", "JOINT Hips")) is None
+
+
+def test_bvh_data_converts_only_the_frames_asked_for(shared_mocap: Path) -> None:
+    from motion_grammar_addon.motion.bvh import read_bvh_data
+
+    path = shared_mocap / "cmu_mb2/06_01.bvh"
+    data = read_bvh_data(path)
+    full = read_bvh(path)
+    assert data.num_frames == full.num_frames and data.fps == full.fps == 120.0
+    every4 = data.motion(slice(None, None, 4), fps=30.0)
+    assert every4.fps == 30.0 and every4.num_frames == len(range(0, full.num_frames, 4))
+    assert every4.rotations.tobytes() == full.rotations[::4].tobytes()
+    assert every4.root_positions.tobytes() == full.root_positions[::4].tobytes()
+    root, translations = data.positions(np.array([0, 3]))
+    assert root.tobytes() == full.root_positions[[0, 3]].tobytes() and translations is None

@@ -189,6 +189,24 @@ def test_save_load_round_trip(snu: ActionLibrary, tmp_path: Path) -> None:
     assert loaded.motion(5).rotations.dtype == np.float64
 
 
+def test_stored_file_is_the_same_library_and_format(snu: ActionLibrary, tmp_path: Path) -> None:
+    """``compress=False`` (what the Blender import writes) gives the same arrays, bit for
+    bit, in the same format: stored zip members instead of deflated ones."""
+    import zipfile
+
+    packed = load_library(snu.save(tmp_path / "packed.mglib"))
+    path = snu.save(tmp_path / "stored.mglib", compress=False)
+    with zipfile.ZipFile(path) as archive:
+        assert {i.compress_type for i in archive.infolist()} == {zipfile.ZIP_STORED}
+    stored = load_library(path)
+    assert [c.to_json() for c in stored.clips] == [c.to_json() for c in packed.clips]
+    for name in ("root_positions", "rotations", "headings", "ball_hands", "local_path_rows",
+                 "displacement", "heading_change", "boundary_pose", "boundary_velocity",
+                 "boundary_root", "transition_cost", "joint_weights", "partner_pose",
+                 "partner_lag"):
+        assert getattr(stored, name).tobytes() == getattr(packed, name).tobytes(), name
+
+
 def _rewrite_header(src: Path, dst: Path, **changes) -> None:
     with np.load(src) as data:
         arrays = {k: data[k] for k in data.files}
