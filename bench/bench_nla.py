@@ -92,16 +92,9 @@ def _seam_p99(library, plan, motions, rigs, poses, nla) -> tuple[float, float, f
     frames = range(nla.FRAME_OFFSET, nla.FRAME_OFFSET + int(plan["frame_count"]))
     evaluated = nla.evaluated_joint_positions(scene, {p: r.name for p, r in rigs.items()},
                                               names, frames)
-    seam, inside, near = [], [], []
-    for pid, m in motions.items():
-        first = max(0, m.instances[0].start)
-        last = min(int(plan["frame_count"]) - 1, m.instances[-1].end)
-        s, i = nla.seam_step_speeds(evaluated[pid], m.seams, first=first, last=last,
-                                    clear=poses.STITCH_FRAMES + 6)
-        seam.append(s)
-        inside.append(i)
-        near.append(nla.near_seam_speeds(m.raw_positions, m.seams))
-    seam, inside, near = (np.concatenate(x) for x in (seam, inside, near))
+    metrics = importlib.import_module(f"{PACKAGE}.motion_grammar_addon.scene.metrics")
+    seam, inside, near = metrics.pooled_seam_speeds(evaluated, motions, plan["frame_count"],
+                                                    clear=poses.STITCH_FRAMES + 6)
     return (100 * np.percentile(seam, 99), 100 * np.percentile(inside, 99),
             100 * np.percentile(near, 99), seam.shape[0])
 

@@ -304,36 +304,3 @@ def evaluated_joint_positions(scene, rigs: dict[str, str], joint_names: list[str
             out[pid][i] = heads.reshape(n, 3)[pick] @ world[:3, :3].T + world[:3, 3]
     scene.frame_set(current)
     return out
-
-
-def seam_step_speeds(positions: np.ndarray, seams: list[int], *, first: int, last: int,
-                     clear: int) -> tuple[np.ndarray, np.ndarray]:
-    """Per-joint displacement per frame step (metres/frame) of one player, split into the
-    steps across a seam and the steps inside clips.
-
-    ``positions`` is ``(F, J, 3)`` by scene frame; step ``k`` goes from frame ``k`` to
-    ``k + 1``; the step across the seam at ``s`` (the later clip's first frame) is ``s - 1``.
-    Inside-clip steps lie in ``[first, last)`` (the frames the plan's clips cover) and more
-    than ``clear`` steps from every seam step (outside the Stitch window, so they are the
-    clips' own motion). Returns ``(seam (S, J), inside (N, J))``.
-    """
-    speed = np.linalg.norm(np.diff(positions, axis=0), axis=-1)          # (F-1, J)
-    steps = np.arange(speed.shape[0])
-    seam_steps = np.array([s - 1 for s in seams if 1 <= s < positions.shape[0]], dtype=int)
-    inside = (steps >= first) & (steps < last)
-    if seam_steps.size:
-        inside &= np.abs(steps[:, None] - seam_steps[None, :]).min(axis=1) > clear
-    return speed[seam_steps], speed[inside]
-
-
-def near_seam_speeds(positions: np.ndarray, seams: list[int], radius: int = 3) -> np.ndarray:
-    """Per-joint displacement per frame step of each clip's own motion next to its seams: the
-    ``radius`` steps before and after every seam step, never the step across it. Given the
-    placed clips before stitching (``PlayerMotion.raw_positions``) this is how fast the
-    capture itself moves where the seams are, the baseline a seam step is compared with."""
-    speed = np.linalg.norm(np.diff(positions, axis=0), axis=-1)
-    crossing = {s - 1 for s in seams}
-    steps = sorted({k for s in seams
-                    for k in [*range(s - 1 - radius, s - 1), *range(s, s + radius)]
-                    if 0 <= k < speed.shape[0] and k not in crossing})
-    return speed[np.array(steps, dtype=int)]

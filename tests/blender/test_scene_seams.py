@@ -47,6 +47,7 @@ def _measure(mg, library, plans, **switches):
     """Pooled per-joint step speeds (m/frame): seam steps, inside clips, clips next to seams."""
     nla = mg("blender_io.nla")
     poses = mg("motion_grammar_addon.scene.poses")
+    metrics = mg("motion_grammar_addon.scene.metrics")
     names = list(library.skeleton.names)
     seam, inside, near = [], [], []
     for plan in plans:
@@ -56,14 +57,10 @@ def _measure(mg, library, plans, **switches):
         built = nla.apply_plan(plan, library, scene=scene, motions=motions, with_ball=False)
         frames = range(built.frame_start, built.frame_end + 1)
         evaluated = nla.evaluated_joint_positions(scene, built.rigs, names, frames)
-        for pid, m in motions.items():
-            first = max(0, m.instances[0].start)
-            last = min(int(plan["frame_count"]) - 1, m.instances[-1].end)
-            s, i = nla.seam_step_speeds(evaluated[pid], m.seams, first=first, last=last,
-                                        clear=poses.STITCH_FRAMES + 6)
-            seam.append(s)
-            inside.append(i)
-            near.append(nla.near_seam_speeds(m.raw_positions, m.seams))
+        parts = metrics.pooled_seam_speeds(evaluated, motions, plan["frame_count"],
+                                           clear=poses.STITCH_FRAMES + 6)
+        for pool, part in zip((seam, inside, near), parts):
+            pool.append(part)
     return tuple(np.concatenate(x) for x in (seam, inside, near))
 
 
