@@ -1,26 +1,32 @@
 """Our BVH import vs Blender's ``bpy.ops.import_anim.bvh`` on the same files, one process.
 
-Rows: an SNU folder of annotated takes (ours: the Library panel's folder import, .lab
-labels, one clip Action per labelled segment; Blender: every BVH take of that folder), and
-for each data set (cmu16 cm, CMU mb2 in CMU units at 120 fps, SNU cm) a few files imported
-as whole-take clips (ours: parse, metres/Z-up, 30 fps, clip features, transition costs, the
-reference armature, one slotted Action per clip with bulk keys, the .mglib written with
-stored members as the import writes it). Blender's side is ``import_anim.bvh`` per file
-(armature + action per file, native rotations). Both run into an empty scene in this
-process (files already in the page cache; small rows: best of ``--repeat`` alternating
-runs); it prints seconds per side and the ratio Blender / ours, and where our time goes:
-engine build (of which the MOTION text parse, numpy's ``loadtxt``), Blender Actions (of
-which the keyframe writes through RNA: ``keyframe_points.add`` and two ``foreach_set`` per
-F-Curve), and the .mglib save.
+Rows, each timed side by side (ours, then Blender's, alternating when repeated):
 
-What bounds the small rows: our import costs a per-value text parse (numpy's C parser,
-about 60-90 ns a value here) and a per-key RNA write (about 70 ns a key on 4.5: ``co`` and
-``interpolation`` go item by item, BezTriple has no raw access), plus fixed costs per file
-and per F-Curve; Blender's importer costs its per-frame Python. Six short cmu16 takes
-(120 frames, 127 F-Curves each) leave Blender little per-frame work to lose against.
+- the whole folders a user imports: the SNU folder of annotated takes (ours: the Library
+  panel's folder import, .lab labels, one clip Action per labelled segment; Blender: every BVH
+  take of that folder), every SNU take as a whole-take clip, every cmu16 file (cm, 30 fps) and
+  every CMU mb2 ``06_*`` file (one skeleton; CMU units at 120 fps, ours resampled to 30 fps);
+- the same data sets' first few files (``--small``, 6 by default), where fixed costs show.
 
-Run: ``make bench`` (isolated HOME/TMPDIR) or
-``.venv/bin/python bench/bench_import.py [--files-per-set N]``.
+Ours is ``motion_grammar.import_bvh`` (parse, metres/Z-up, 30 fps, clip features, transition
+costs, the reference armature, one slotted Action per clip with bulk keys, the .mglib written
+with stored members as the import writes it). Blender's side is ``import_anim.bvh`` per file
+(armature + action per file, native rotations). Both run into an empty scene in this process,
+with the files already in the page cache; every row is timed best of ``--repeat`` alternating
+runs (``--repeat-large`` for the two big SNU rows). It prints seconds per side, the ratio
+Blender / ours per row, the lowest row ratio and the overall ratio (sums over the rows), and
+where our time goes (engine build, of which the MOTION text parse; Blender Actions, of which
+the key writes; the .mglib save).
+
+What bounds the small rows: our import costs a per-value text parse (numpy's C parser, about
+60-70 ns a value) and a per-key RNA write (``keyframe_points.add`` and ``foreach_set`` of
+``co``, about 50-75 ns a key: BezTriple ``co`` has no raw access), plus fixed costs per import
+(operator, armature, .mglib) and per file; Blender's importer costs about 25-35 ms per file
+whatever its length. Six short cmu16 takes (120 frames, 127 F-Curves each) leave it little
+per-frame work to lose against.
+
+Run: ``make bench`` (isolated HOME/TMPDIR) or ``.venv/bin/python bench/bench_import.py``
+(3.5-5 minutes, Blender's side is most of it; ``--repeat-large 1`` about 2).
 """
 
 from __future__ import annotations
@@ -42,11 +48,11 @@ for var, sub in (("HOME", "home"), ("TMPDIR", "tmp"), ("XDG_CACHE_HOME", "home/.
 import bpy  # noqa: E402
 
 MOCAP = Path(os.environ.get("MG_SHARED_MOCAP", REPO.parent / "shared" / "mocap"))
-# data set -> (folder, Blender importer global_scale to metres)
+# data set -> (folder, file pattern (one skeleton per library), Blender importer global_scale)
 DATASETS = {
-    "snu": (MOCAP / "snu_basketball" / "motion", 0.01),
-    "cmu_mb2": (MOCAP / "cmu_mb2", 0.05644),
-    "cmu16": (MOCAP / "cmu16_30fps_cm", 0.01),
+    "snu": (MOCAP / "snu_basketball" / "motion", "s_*.bvh", 0.01),
+    "cmu16": (MOCAP / "cmu16_30fps_cm", "*.bvh", 0.01),
+    "cmu_mb2": (MOCAP / "cmu_mb2", "06_*.bvh", 0.05644),
 }
 
 
@@ -59,6 +65,11 @@ def _load_addon():
 
     motion_grammar.register()
     return motion_grammar
+
+
+def _files(name: str, limit: int | None = None) -> list[Path]:
+    folder, pattern, _scale = DATASETS[name]
+    return [f for f in sorted(folder.glob(pattern)) if f.name != "t_pose.bvh"][:limit]
 
 
 def _ours_files(files: list[Path]) -> float:
@@ -149,60 +160,66 @@ def _phases(label: str, entries: list[tuple[str, str, str]]) -> None:
         t0 = time.perf_counter()
         library = library_store.build_engine_library(scene)
         t1 = time.perf_counter()
-    with _Timed(actions, "_write_curves") as curves:
+    with _Timed(actions, "_write_keys") as keys:
         library_store.store_library(scene, library)
         t2 = time.perf_counter()
     library.save(Path(tempfile.mkdtemp(prefix="mg_bench_lib_")) / "lib.mglib", compress=False)
     t3 = time.perf_counter()
-    keys = sum(len(fc.keyframe_points) for a in bpy.data.actions
-               for fc in a.layers[0].strips[0].channelbags[0].fcurves)
+    count = sum(len(fc.keyframe_points) for a in bpy.data.actions
+                for fc in a.layers[0].strips[0].channelbag(a.slots[0]).fcurves)
     print(f"phases of {label}: engine build {t1 - t0:.3f} s (text parse {parse.seconds:.3f}), "
-          f"Blender Actions {t2 - t1:.3f} s (F-Curves and keys {curves.seconds:.3f}; "
-          f"{library.num_clips} clips, {library.num_frames} frames, {keys} keys), "
-          f".mglib save {t3 - t2:.3f} s")
+          f"Blender Actions {t2 - t1:.3f} s (keys {keys.seconds:.3f}; {library.num_clips} "
+          f"clips, {library.num_frames} frames, {count} keys), .mglib save {t3 - t2:.3f} s")
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--files-per-set", type=int, default=6,
-                        help="whole-file clips per CMU data set")
+    parser.add_argument("--small", type=int, default=6,
+                        help="files in each data set's small row (0: no small rows)")
+    parser.add_argument("--files-per-set", type=int, default=0,
+                        help="limit the whole-folder file rows to N files (0 = all)")
     parser.add_argument("--snu-takes", type=int, default=0,
                         help="annotated SNU takes for the folder import (0 = all, the real "
-                             "library import; about 1.5 min for Blender's side)")
-    parser.add_argument("--repeat", type=int, default=3,
-                        help="runs per side for the small rows (best time counts)")
+                             "library import)")
+    parser.add_argument("--repeat", type=int, default=5,
+                        help="alternating runs per side for the rows below 50000 frames (best "
+                             "time counts)")
+    parser.add_argument("--repeat-large", type=int, default=3,
+                        help="alternating runs per side for the two big SNU rows (Blender's "
+                             "side takes 35-50 s each)")
+    parser.add_argument("--no-phases", action="store_true", help="skip the phase breakdown")
     args = parser.parse_args()
     addon = _load_addon()
-    rows = []
+    limit = args.files_per_set or None
     try:
         print(f"bpy {bpy.app.version_string}")
         snu_root, snu_files = _labelled_takes(DATASETS["snu"][0].parent, args.snu_takes or None)
-        rows.append(("snu .lab folder", len(snu_files), _frames(snu_files),
-                     lambda: _ours_folder(snu_root),
-                     lambda: _blender(snu_files, DATASETS["snu"][1]), snu_files))
-        for name in ("cmu16", "cmu_mb2", "snu"):
-            folder, scale = DATASETS[name]
-            pattern = "06_*.bvh" if name == "cmu_mb2" else "*.bvh"   # one skeleton per library
-            files = [f for f in sorted(folder.glob(pattern)) if f.name != "t_pose.bvh"]
-            files = files[: args.files_per_set]
-            rows.append((f"{name} files", len(files), _frames(files),
-                         lambda files=files: _ours_files(files),
-                         lambda files=files, scale=scale: _blender(files, scale), files))
+        # (label, files, frames, ours, blender): whole folders first, then the small rows
+        rows = [("snu .lab folder", snu_files, lambda: _ours_folder(snu_root),
+                 lambda: _blender(snu_files, DATASETS["snu"][2]))]
+        sizes = [("all", limit)] + ([(str(args.small), args.small)] if args.small else [])
+        for tag, count in sizes:
+            for name in ("snu", "cmu16", "cmu_mb2"):
+                files = _files(name, count)
+                rows.append((f"{name} {tag}", files, lambda files=files: _ours_files(files),
+                             lambda files=files, scale=DATASETS[name][2]: _blender(files, scale)))
         # warm-up: the page cache holds every file (neither side pays cold disk reads), and
         # the first calls import modules and compile caches on both sides
-        for path in {*snu_files, *(f for row in rows[1:] for f in row[5])}:
+        for path in {f for row in rows for f in row[1]}:
             path.read_bytes()
-        warm = [sorted(DATASETS["cmu16"][0].glob("*.bvh"))[0]]
+        warm = _files("cmu16", 1)
         _ours_files(warm)
-        _blender(warm, DATASETS["cmu16"][1])
-        print(f"{'import':16} {'files':>5} {'frames':>7} {'ours s':>8} {'blender s':>10} {'ratio':>7}")
+        _blender(warm, DATASETS["cmu16"][2])
+        print(f"{'import':16} {'files':>5} {'frames':>7} {'ours s':>8} {'blender s':>10} "
+              f"{'ratio':>7}")
         total_ours = total_blender = 0.0
-        for label, count, frames, ours_fn, theirs_fn, _files in rows:
-            # best of N alternating runs: the machine is shared, the minimum is the least noisy
-            repeat = 1 if frames > 50000 else args.repeat
+        ratios = []
+        for label, files, ours_fn, theirs_fn in rows:
+            frames = _frames(files)
+            repeat = args.repeat_large if frames > 50000 else args.repeat
             try:
                 ours = theirs = float("inf")
-                for _ in range(repeat):
+                for _ in range(max(repeat, 1)):
                     ours = min(ours, ours_fn())
                     theirs = min(theirs, theirs_fn())
             except RuntimeError as exc:   # an engine refusal (e.g. fps) is reported, not hidden
@@ -210,13 +227,20 @@ def main() -> int:
                 continue
             total_ours += ours
             total_blender += theirs
-            print(f"{label:16} {count:5d} {frames:7d} {ours:8.3f} {theirs:10.3f} {theirs / ours:6.1f}x")
-        print(f"RATIO blender/ours = {total_blender / total_ours:.1f} "
-              f"(ours {total_ours:.2f} s, blender {total_blender:.2f} s)")
-        _phases("the snu .lab folder", [('FOLDER', str(snu_root), "")])
-        for name, pattern in (("snu", "s_*.bvh"), ("cmu16", "*.bvh")):
-            files = sorted(DATASETS[name][0].glob(pattern))[: args.files_per_set]
-            _phases(f"the {name} files", [('FILE', str(f), "walk") for f in files])
+            ratios.append((theirs / ours, label))
+            print(f"{label:16} {len(files):5d} {frames:7d} {ours:8.3f} {theirs:10.3f} "
+                  f"{theirs / ours:6.1f}x", flush=True)
+        low, low_label = min(ratios)
+        print(f"RATIO blender/ours = {total_blender / total_ours:.1f} over all rows "
+              f"(ours {total_ours:.2f} s, blender {total_blender:.2f} s); lowest row "
+              f"{low:.1f} ({low_label})")
+        if not args.no_phases:
+            _phases("the snu .lab folder", [('FOLDER', str(snu_root), "")])
+            for name in ("snu", "cmu16"):
+                for count in (limit, args.small or None):
+                    files = _files(name, count)
+                    _phases(f"{len(files)} {name} files",
+                            [('FILE', str(f), "walk") for f in files])
     finally:
         addon.unregister()
     return 0

@@ -210,27 +210,180 @@ def write_clip_actions(skeleton, channels: PoseChannels, clips: list[tuple[str, 
     (so a caller can report progress between clips).
     """
     specs, joint_index, component = _curve_specs(skeleton, channels.moving)
-    num_rows = channels.quaternions.shape[0]
-    co = np.empty((len(specs), num_rows, 2), dtype=np.float32)
+    co = np.empty((len(specs), channels.quaternions.shape[0], 2), dtype=np.float32)
     co[:, :, 1] = _curve_values(channels, joint_index, component)
-    signature = signature or armature_mod.skeleton_signature(skeleton)
+    return _written_actions(skeleton, specs, co, clips, frame_start=frame_start,
+                            interpolation=interpolation, slot_name=slot_name,
+                            signature=signature or armature_mod.skeleton_signature(skeleton))
 
-    def written():
+
+def write_library_actions(skeleton, root_positions: np.ndarray, rotations: np.ndarray,
+                          clips: list[tuple[str, slice]], *,
+                          frames: armature_mod.RestFrames | None = None, frame_start: int = 1,
+                          interpolation: str = "LINEAR", slot_name: str = "Motion",
+                          signature: str | None = None):
+    """``write_clip_actions(skeleton, pose_channels(skeleton, root_positions, rotations,
+    frames=frames, normalize=True), clips, ...)`` for a library's frame arrays (a root
+    position and unit-ish quaternions per frame, no joint translations), with the same keys.
+
+    The conversion runs over blocks of at least ``_BLOCK_FRAMES`` frames (cut at clip ends)
+    in row order, the hemisphere signs carried from block to block, and writes each joint's
+    channels straight into the block's key table, whose clips are then written: no full
+    size temporaries (fresh memory costs about 1 ns a byte here), the same values.
+    """
+    frames = frames or armature_mod.rest_frames(skeleton)
+    signature = signature or armature_mod.skeleton_signature(skeleton)
+    keys = _LibraryKeys(skeleton, root_positions, rotations, frames)
+    return _streamed_actions(skeleton, keys, clips, frame_start=frame_start,
+                             interpolation=interpolation, slot_name=slot_name,
+                             signature=signature)
+
+
+#: frames per block of ``write_library_actions`` (a few MB: the block stays in cache)
+_BLOCK_FRAMES = 4096
+
+
+class _LibraryKeys:
+    """The key table of a library's frames, block by block: the values of
+    ``_curve_values(pose_channels(..., normalize=True), ...)``, op for op (the matrix products
+    and dot products of a block give the values of the whole array's, row by row; the
+    hemisphere signs of a block continue from the previous block's last row)."""
+
+    def __init__(self, skeleton, root_positions, rotations, frames) -> None:
+        self.rotations = rotations
+        self.num_frames, self.num_joints = rotations.shape[:2]
+        self.conj = _conjugation_matrices(matrix_to_quat(frames.rotations))   # (J, 4, 4)
+        parents = np.asarray(skeleton.parents)
+        self.moving = np.zeros(self.num_joints, dtype=bool)
+        self.moving[np.flatnonzero(parents < 0)] = True
+        self.specs = _curve_specs(skeleton, self.moving)[0]
+        root = int(np.flatnonzero(parents < 0)[0])
+        offsets = np.asarray(skeleton.offsets, dtype=np.float64)
+        trans = np.asarray(root_positions, dtype=np.float64)
+        self.root = root
+        self.root_channels = ((trans - offsets[root]) @ frames.rotations[root]).T   # (3, F)
+        self.carry = None            # sign and channels of the last row of the previous block
+        self.next_row = 0
+
+    def block(self, lo: int, hi: int) -> np.ndarray:
+        """Key table ``(K, hi - lo, 2)`` of rows ``[lo, hi)`` (values; frames unset). Blocks
+        come in row order, back to back."""
+        assert lo == self.next_row
+        first = lo - 1 if lo else lo                      # with the previous block's last row
+        rot = np.asarray(self.rotations[first:hi], dtype=np.float64)
+        by_joint = np.matmul(self.conj, rot.transpose(1, 2, 0))         # (J, 4, n)
+        by_joint /= np.sqrt(np.einsum("jkf,jkf->jf", by_joint, by_joint))[:, None, :]
+        n = hi - first
+        flip = np.einsum("jkf,jkf->jf", by_joint[:, :, 1:], by_joint[:, :, :-1]) < 0.0 \
+            if n > 1 else np.zeros((self.num_joints, 0), dtype=bool)
+        flipping = flip.any(axis=1)
+        carry = self.carry if lo else np.ones(self.num_joints)
+        skip = lo - first
+        co = np.empty((len(self.specs), hi - lo, 2), dtype=np.float32)
+        k = 0
+        for j in range(self.num_joints):            # specs: 4 quaternion curves, then location
+            if flipping[j]:                          # hemisphere signs: products of +-1, exact
+                sign = np.ones(n)
+                sign[1:] = np.cumprod(np.where(flip[j], -1.0, 1.0))
+                sign *= carry[j]
+                carry[j] = sign[-1]
+                np.multiply(by_joint[j, :, skip:], sign[skip:], out=co[k:k + 4, :, 1],
+                            casting="unsafe")
+            else:
+                np.multiply(by_joint[j, :, skip:], carry[j], out=co[k:k + 4, :, 1],
+                            casting="unsafe")
+            k += 4
+            if self.moving[j]:
+                co[k:k + 3, :, 1] = self.root_channels[:, lo:hi] if j == self.root else 0.0
+                k += 3
+        self.carry = carry
+        self.next_row = hi
+        return co
+
+
+def _blocks(clips: list[tuple[str, slice]], num_rows: int):
+    """``(lo, hi, [(name, start, stop)])``: back-to-back row blocks from row 0, each ending at
+    the end of a clip to write, at least ``_BLOCK_FRAMES`` long (or all rows up to the last
+    such clip), each clip inside one block."""
+    spans = [(name, *rows.indices(num_rows)[:2]) for name, rows in clips]
+    blocks, lo, current = [], 0, []
+    for name, start, stop in spans:
+        current.append((name, start, stop))
+        if stop - lo >= _BLOCK_FRAMES:
+            blocks.append([lo, stop, current])
+            lo, current = stop, []
+    if current:
+        if blocks:                                   # a short tail joins the last block
+            blocks[-1][1] = current[-1][2]
+            blocks[-1][2] += current
+        else:
+            blocks.append([lo, current[-1][2], current])
+    return blocks
+
+
+def _streamed_actions(skeleton, keys: _LibraryKeys, clips: list[tuple[str, slice]], *,
+                      frame_start: int, interpolation: str, slot_name: str, signature: str):
+    """The iterator of :func:`write_library_actions`."""
+    spans = [rows.indices(keys.num_frames)[:2] for _name, rows in clips]
+    in_order = all(b <= c for (_a, b), (c, _d) in zip(spans, spans[1:])) and \
+        all(0 <= a < b for a, b in spans)
+    if not in_order:                                 # any order: one block of all rows
+        co = keys.block(0, keys.num_frames)
+        yield from _written_actions(skeleton, keys.specs, co, clips, frame_start=frame_start,
+                                    interpolation=interpolation, slot_name=slot_name,
+                                    signature=signature)
+        return
+    template = _new_action(skeleton, keys.specs, _TEMPLATE_NAME, slot_name=slot_name,
+                           signature=signature)[0]
+    try:
+        for lo, hi, block_clips in _blocks(clips, keys.num_frames):
+            co = keys.block(lo, hi)
+            for name, start, stop in block_clips:
+                rows = slice(start - lo, stop - lo)
+                co[:, rows, 0] = frame_start + np.arange(stop - start, dtype=np.float32)
+                yield _copy_with_keys(template, name, co[:, rows], interpolation)
+    finally:
+        bpy.data.actions.remove(template)
+
+
+def _copy_with_keys(template, name: str, co: np.ndarray, interpolation: str):
+    """A copy of ``template`` named ``name`` with keys ``co``: ``(action, slot)``."""
+    action = template.copy()
+    action.name = name
+    slot = action.slots[0]
+    # channelbag(slot), not channelbags[0]: keys written through curves reached that way
+    # cost about 4x more per key (RNA looks for the owner item by item)
+    bag = action.layers[0].strips[0].channelbag(slot)
+    _write_keys(bag.fcurves, co, interpolation)
+    return action, slot
+
+
+def _written_actions(skeleton, specs, co: np.ndarray, clips: list[tuple[str, slice]], *,
+                     frame_start: int, interpolation: str, slot_name: str, signature: str):
+    """The iterator of :func:`write_clip_actions` over a filled key table ``co``."""
+    num_rows = co.shape[1]
+    # every clip's Action has the same curves: they are made once, in a template Action that
+    # each clip copies (one C-level copy instead of a curve and a group per channel; the
+    # copies equal Actions made one by one), then only the keys are written
+    template = _new_action(skeleton, specs, _TEMPLATE_NAME, slot_name=slot_name,
+                           signature=signature)[0]
+    try:
         for name, rows in clips:
             count = len(range(*rows.indices(num_rows)))
             co[:, rows, 0] = frame_start + np.arange(count, dtype=np.float32)
-            yield _write_curves(skeleton, specs, co[:, rows], name, interpolation=interpolation,
-                                slot_name=slot_name, signature=signature)
-    return written()
+            yield _copy_with_keys(template, name, co[:, rows], interpolation)
+    finally:
+        bpy.data.actions.remove(template)
 
 
-def _write_curves(skeleton, specs: list[tuple[int, str, int]], co: np.ndarray, name: str, *,
-                  interpolation: str, slot_name: str, signature: str):
-    """The Action of curves ``specs`` with keys ``co (K, F, 2)`` (frame, value) float32."""
-    num_frames = co.shape[1]
-    # a list: foreach_set on an enum takes Python ints fastest (numpy int32 is slower here)
-    interp = [_INTERPOLATION[interpolation]] * num_frames
-    bezier = interpolation == "BEZIER"
+#: name of the short-lived Action that ``write_clip_actions`` copies for each clip
+_TEMPLATE_NAME = "MG:~template"
+
+
+def _new_action(skeleton, specs: list[tuple[int, str, int]], name: str, *, slot_name: str,
+                signature: str):
+    """A new Action with one ``OBJECT`` slot, a layer, a keyframe strip and the curves
+    ``specs`` (grouped by bone) without keys: ``(action, slot, curves)``."""
     action = bpy.data.actions.new(name)
     slot = action.slots.new(id_type='OBJECT', name=slot_name)
     bag = action.layers.new("Layer").strips.new(type='KEYFRAME').channelbag(slot, ensure=True)
@@ -249,6 +402,17 @@ def _write_curves(skeleton, specs: list[tuple[int, str, int]], co: np.ndarray, n
             fc = new(path, index=index)
             fc.group = group
             curves.append(fc)
+    action["mg_skeleton_signature"] = signature
+    return action, slot, curves
+
+
+def _write_keys(curves, co: np.ndarray, interpolation: str) -> None:
+    """Keys ``co (K, F, 2)`` (frame, value) float32 into the K ``curves``, in bulk."""
+    num_frames = co.shape[1]
+    # uint8, the type of BezTriple.ipo: foreach_set then copies the buffer straight into the
+    # keys (about 4 ns a key; any other type goes item by item through RNA, 14-50 ns)
+    interp = np.full(num_frames, _INTERPOLATION[interpolation], dtype=np.uint8)
+    bezier = interpolation == "BEZIER"
     for fc, curve_co in zip(curves, co):
         kps = fc.keyframe_points
         kps.add(num_frames)
@@ -256,7 +420,14 @@ def _write_curves(skeleton, specs: list[tuple[int, str, int]], co: np.ndarray, n
         kps.foreach_set("interpolation", interp)
         if bezier:
             fc.update()
-    action["mg_skeleton_signature"] = signature
+
+
+def _write_curves(skeleton, specs: list[tuple[int, str, int]], co: np.ndarray, name: str, *,
+                  interpolation: str, slot_name: str, signature: str):
+    """The Action of curves ``specs`` with keys ``co (K, F, 2)`` (frame, value) float32."""
+    action, slot, curves = _new_action(skeleton, specs, name, slot_name=slot_name,
+                                       signature=signature)
+    _write_keys(curves, co, interpolation)
     return action, slot
 
 

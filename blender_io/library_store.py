@@ -32,7 +32,6 @@ from pathlib import Path
 from typing import Callable
 
 import bpy
-import numpy as np
 from bpy.props import (CollectionProperty, EnumProperty, FloatProperty, IntProperty,
                        PointerProperty, StringProperty)
 
@@ -221,7 +220,10 @@ def _frame_count(path: Path, bvh) -> int:
     later); a file without one goes through the engine's reader for a proper BVHError."""
     try:
         with open(path, "rb") as handle:
-            head = handle.read(1 << 18)
+            head = handle.read(1 << 14)                # a hierarchy is a few KiB
+            parts = head.split(b"Frames:", 1)[1:]
+            if not parts or len(parts[0].split(None, 1)) < 2:   # not in it, or cut short
+                head += handle.read((1 << 18) - len(head))
         return int(head.split(b"Frames:", 1)[1].split(None, 1)[0])
     except (OSError, IndexError, ValueError):
         return bvh.read_bvh_skeleton(path)[1]
@@ -453,19 +455,17 @@ def store_library(scene, library, progress: Progress | None = None) -> ImportRep
 
 def _clip_actions(library, todo: list[int], frames, signature: str):
     """The Actions of clips ``todo``: one vectorised conversion of every library frame to
-    pose channels and one key table (``actions.write_clip_actions``), then one Action per
+    pose channels and one key table (``actions.write_library_actions``), then one Action per
     clip, written as the returned iterator reaches it. All frames, as before: the hemisphere
     continuity of the quaternion keys runs through the library's frame arrays, so a clip's
     keys do not depend on which clips are new.
     """
     if not todo:
         return iter(())
-    channels = actions_mod.pose_channels(library.skeleton,
-                                         library.root_positions.astype(np.float64),
-                                         library.rotations, None, frames, normalize=True)
     clips = [(ACTION_PREFIX + library.clips[i].clip_id, library.rows(i)) for i in todo]
-    return actions_mod.write_clip_actions(library.skeleton, channels, clips,
-                                          slot_name=REFERENCE_NAME, signature=signature)
+    return actions_mod.write_library_actions(library.skeleton, library.root_positions,
+                                             library.rotations, clips, frames=frames,
+                                             slot_name=REFERENCE_NAME, signature=signature)
 
 
 def load_library_file(scene, path: Path, progress: Progress | None = None) -> ImportReport:

@@ -15,13 +15,16 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import LabelError, LibraryError
-from ..motion.bvh import BVHData, has_converter_tpose, read_bvh_data
-from ..motion.facing import HIP_NAME_PAIRS, _normalise, heading_angles
+from ..motion.bvh import (BVHData, _channel_layout, has_converter_tpose, is_converter_tpose,
+                          read_bvh_data)
+from ..motion.facing import heading_angles, hip_joints, hip_pairs
 from ..motion.fk import forward_kinematics
 from ..motion.motion import Motion
 from ..motion.resample import resample
 from ..motion.skeleton import Skeleton
-from ..motion.units import UNIT_SCALE, guess_unit, to_court_frame
+from ..motion.rotations import quat_mul
+from ..motion.units import (UNIT_SCALE, court_positions, court_quaternion_planes, guess_unit,
+                           skeleton_to_court_frame, to_court_frame)
 from .autolabel import forward_locomotion_windows
 from .clips import BALL_HAND_CODES, BALL_HAND_NAMES, BALL_NONE, ActionLibrary, Clip
 from .features import compute_features, rotate_xy, wrap_angle
@@ -47,6 +50,11 @@ class _Take:
     source_fps: float
     source_frames: int
     converter_tpose: bool
+    #: what :func:`_take_headings` needs of the fast conversion (court frame): the hip
+    #: chain's local quaternion planes ``(4, F)`` by joint, and the chain in parent order
+    chain: tuple[dict[int, np.ndarray], list[int]] | None = None
+    #: ``facing.hip_pairs`` of the skeleton (found once per skeleton)
+    pairs: list[tuple[int, int]] | None = None
 
     @property
     def ratio(self) -> float:
@@ -65,6 +73,38 @@ class _Take:
         library_frames = np.arange(self.motion.num_frames)
         return np.minimum(np.rint(library_frames / self.ratio).astype(np.int64),
                           self.source_frames - 1)
+
+
+class _Skeletons:
+    """What a build works out once per file skeleton (the takes of one capture session
+    share one): hierarchies parsed once per text, and per skeleton its unit, court-frame
+    skeleton, channel layout, hip candidates and their ancestor chain."""
+
+    def __init__(self) -> None:
+        self.by_text: dict[str, Skeleton] = {}
+        self._info: dict[tuple[int, str], tuple] = {}
+
+    def info(self, skeleton: Skeleton, units: str):
+        """``(unit, court skeleton, channel layout, hip pairs, hip chain)``; raises
+        ``LibraryError`` for an unknown unit (as each take did)."""
+        key = (id(skeleton), units)
+        found = self._info.get(key)
+        if found is None:
+            unit = guess_unit(skeleton) if units == "auto" else units
+            if unit not in UNIT_SCALE:
+                raise LibraryError(f"unknown units {unit!r}",
+                                   hint=f"use one of {sorted(UNIT_SCALE)} or auto")
+            court = skeleton_to_court_frame(skeleton, UNIT_SCALE[unit])
+            pairs = hip_pairs(court)
+            chain: set[int] = set()
+            for j in {j for pair in pairs for j in pair}:
+                while j >= 0 and j not in chain:
+                    chain.add(j)
+                    j = int(court.parents[j])
+            # the entry holds the skeleton, so its id stays valid while the cache lives
+            found = (unit, court, _channel_layout(skeleton), pairs, sorted(chain), skeleton)
+            self._info[key] = found
+        return found[:5]
 
 
 def _whole_frame_step(source_fps: float, fps: float) -> int:
@@ -88,14 +128,43 @@ def _picked_frames(data: BVHData, step: int, fps: float) -> Motion:
     return motion
 
 
-def _load_take(path: Path, units: str, fps: float) -> _Take:
-    data = read_bvh_data(path)
-    unit = guess_unit(data.skeleton) if units == "auto" else units
-    if unit not in UNIT_SCALE:
-        raise LibraryError(f"unknown units {unit!r}", hint=f"use one of {sorted(UNIT_SCALE)} or auto")
+def _fast_take(data: BVHData, step: int, fps: float, unit: str, court: Skeleton, layout,
+               chain: list[int]) -> _Take:
+    """:func:`_load_take` for a file without position channels below the root, in one pass
+    on component planes: Euler angles -> quaternions -> court frame
+    (``units.court_quaternion_planes``: ``to_court_frame``'s values bit for bit), only the
+    kept frames when ``step`` picks every step-th one (positions as :func:`_picked_frames`
+    forms them)."""
+    rows = np.arange(0, data.num_frames, step) if step else None
+    planes, root, _translations = data.planes(rows, layout)
+    tpose = False
+    if data.num_frames >= 2 and data.skeleton.num_joints >= 2:
+        first_roots = root[:2] if rows is None else data.positions(slice(0, 2))[0]
+        tpose = is_converter_tpose(planes[:, :, 0].T, first_roots)
+    if rows is not None:
+        root_next = data.positions(np.minimum(rows + 1, data.num_frames - 1))[0]
+        root = root + 0.0 * (root_next - root)
+    planes = court_quaternion_planes(planes)
+    # the rotations stay a (F, J, 4) view of the planes: the library copies the rows it cuts
+    motion = Motion(court, court_positions(root, UNIT_SCALE[unit]), planes.transpose(2, 1, 0),
+                    fps if rows is not None else data.fps, None, name=data.name)
+    return _Take(motion, data.fps, data.num_frames, tpose,
+                 chain=({j: planes[:, j] for j in chain}, chain))
+
+
+def _load_take(path: Path, units: str, fps: float,
+               skeletons: _Skeletons | None = None) -> _Take:
+    skeletons = skeletons or _Skeletons()
+    data = read_bvh_data(path, skeletons=skeletons.by_text)
+    unit, court_skeleton, layout, pairs, chain = skeletons.info(data.skeleton, units)
     step = _whole_frame_step(data.fps, fps) if abs(data.fps - fps) > 1e-6 else 0
     if step:
         log.info("%s: resampling %g -> %g fps", path.name, data.fps, fps)
+    if (step or abs(data.fps - fps) <= 1e-6) and not any(j > 0 for j in layout[1]):
+        take = _fast_take(data, step, fps, unit, court_skeleton, layout, chain)
+        take.pairs = pairs
+        return take
+    if step:
         # picking frames commutes with the per-frame change of units and axes: pick first,
         # so the conversions run on the kept frames only
         court = to_court_frame(_picked_frames(data, step, fps), UNIT_SCALE[unit])
@@ -107,21 +176,70 @@ def _load_take(path: Path, units: str, fps: float) -> _Take:
         if abs(court.fps - fps) > 1e-6:
             log.info("%s: resampling %g -> %g fps", path.name, court.fps, fps)
             court = resample(court, fps)
-    return _Take(court, data.fps, data.num_frames, tpose)
+    return _Take(court, data.fps, data.num_frames, tpose, pairs=pairs)
 
 
-def _take_headings(take: Motion) -> np.ndarray:
+def _chain_positions(take: _Take, joints: set[int]) -> dict[int, np.ndarray]:
+    """World positions ``(3, F)`` of ``joints`` (in the take's chain) from its planes: the
+    values of ``forward_kinematics(motion, joints=...)`` (its operations, per component)."""
+    motion = take.motion
+    quats, chain = take.chain
+    sk = motion.skeleton
+    frames = motion.num_frames
+    parents = {int(sk.parents[j]) for j in chain}          # joints with a child in the chain
+    positions: dict[int, np.ndarray] = {}
+    world_q: dict[int, np.ndarray] = {}
+    for j in chain:                                      # parents come before their children
+        p = int(sk.parents[j])
+        if p < 0:
+            positions[j] = (motion.root_positions.T.copy() if j == 0 else
+                            np.repeat(sk.offsets[j][:, None], frames, axis=1))
+            world_q[j] = quats[j]
+            continue
+        # quat_rotate(world_q[p], offset) = v + w t + u x t with t = 2 u x v, each cross
+        # product component as np.cross forms it (a1 b2 - a2 b1, ...), on (3, F) blocks
+        v = sk.offsets[j][:, None]
+        q = world_q[p]
+        u = q[1:]
+        t = 2.0 * (u[_NEXT] * v[_NEXT2] - u[_NEXT2] * v[_NEXT])
+        positions[j] = positions[p] + ((v + q[0] * t) + (u[_NEXT] * t[_NEXT2] - u[_NEXT2] * t[_NEXT]))
+        if j in parents:
+            world_q[j] = quat_mul(world_q[p].T, quats[j].T).T
+    return {j: positions[j] for j in joints}
+
+
+_NEXT, _NEXT2 = [1, 2, 0], [2, 0, 1]       # cross product index rotations
+
+
+def _take_headings(take: Motion | _Take, pairs: list[tuple[int, int]] | None = None) -> np.ndarray:
     """:func:`heading_angles` of a take, with FK run only for the hip joints it may pick.
 
     The full FK of every joint of every take was a large share of the build; the heading
     reads only the hip candidates (by name), so those are filled and the rest left zero.
+    A take of the fast conversion runs that FK on its component planes (same values).
+    ``pairs``: ``facing.hip_pairs`` of the take's skeleton.
     """
-    hip_names = {name for pair in HIP_NAME_PAIRS for name in pair}
-    hips = [j for j, name in enumerate(take.skeleton.names) if _normalise(name) in hip_names]
-    world = np.zeros((take.num_frames, take.skeleton.num_joints, 3))
-    if hips:
-        world[:, hips] = forward_kinematics(take, joints=hips)
-    return heading_angles(take.skeleton, world)
+    loaded = take if isinstance(take, _Take) else None
+    motion = loaded.motion if loaded is not None else take
+    if pairs is None:
+        pairs = loaded.pairs if loaded is not None and loaded.pairs is not None else \
+            hip_pairs(motion.skeleton)
+    hips = sorted({j for pair in pairs for j in pair})
+    if loaded is None or loaded.chain is None:
+        world = np.zeros((motion.num_frames, motion.skeleton.num_joints, 3))
+        if hips:
+            world[:, hips] = forward_kinematics(motion, joints=hips)
+        return heading_angles(motion.skeleton, world, pairs)
+    positions = _chain_positions(loaded, set(hips))
+    rest = None
+    if motion.num_frames:
+        rest = np.zeros((motion.skeleton.num_joints, 3))
+        for j in hips:
+            rest[j] = positions[j][:, 0]
+    lj, rj = hip_joints(motion.skeleton, rest, pairs)     # heading_angles, on planes
+    across_x = positions[lj][0] - positions[rj][0]
+    across_y = positions[lj][1] - positions[rj][1]
+    return np.arctan2(-across_x, across_y)
 
 
 @dataclass
@@ -144,6 +262,8 @@ def _same_skeleton(a: Skeleton, b: Skeleton) -> tuple[str | None, float]:
     Joints and hierarchy must match and bone lengths agree within ``BONE_TOLERANCE_M``; offset
     directions may differ a little (a retarget to the same rig, e.g. CMU 69 on the SNU rig).
     """
+    if a is b:                     # takes of one session share their parsed skeleton
+        return None, 0.0
     if a.names != b.names:
         return f"joints differ ({a.num_joints} vs {b.num_joints} joints)", 0.0
     if not np.array_equal(a.parents, b.parents):
@@ -282,8 +402,9 @@ def build_library(sources: list[Path], labels_csv: Path | None = None, *,
     pieces_root, pieces_rot, pieces_head, pieces_ball = [], [], [], []
     cuts: dict[int, _Cut] = {}
     offset = 0
+    skeletons = _Skeletons()
     for path in sorted(by_file):
-        loaded = _load_take(path, units, fps)
+        loaded = _load_take(path, units, fps, skeletons)
         take = loaded.motion
         if skeleton is None:
             skeleton, skeleton_file = take.skeleton, path
@@ -301,7 +422,7 @@ def build_library(sources: list[Path], labels_csv: Path | None = None, *,
         if take.joint_translations is not None:
             log.warning("%s: joint position channels are not kept in the library", path)
         try:
-            headings = _take_headings(take)
+            headings = _take_headings(loaded)
         except ValueError as exc:
             raise LibraryError(str(exc), where=str(path),
                                hint="the library needs a skeleton with left/right hip joints") from None
@@ -375,17 +496,30 @@ def build_library(sources: list[Path], labels_csv: Path | None = None, *,
             take=segment.take, person=segment.person, label_source=segment.label_source,
             source_fps=cut.source_fps))
 
-    root64, rot64 = np.concatenate(pieces_root), np.concatenate(pieces_rot)
-    head64, ball = np.concatenate(pieces_head), np.concatenate(pieces_ball)
+    root64, head64 = np.concatenate(pieces_root), np.concatenate(pieces_head)
+    ball = np.concatenate(pieces_ball)
+    boundary = None
+    num_rows = sum(len(piece) for piece in pieces_rot)
+    rot_shape = (num_rows,) + pieces_rot[0].shape[1:]
     if mirror != "none":
+        # (C order: the pieces may be views of a take's component planes)
+        rot64 = np.concatenate(pieces_rot, out=np.empty(rot_shape))
         root64, rot64, head64, ball = _add_mirrored(clips, skeleton, mirror, skipped,
                                                     root64, rot64, head64, ball)
+        rotations = rot64.astype(np.float32)
+    else:
+        # the library's float32 rows straight from the takes (no float64 copy of all of
+        # them); features read only each clip's two first and two last rows
+        rot64 = None
+        rotations = np.concatenate(pieces_rot, out=np.empty(rot_shape, dtype=np.float32),
+                                   casting="same_kind")
+        boundary = np.stack([piece[[0, 1, -2, -1]] for piece in pieces_rot])
     root = root64.astype(np.float32)
-    rotations = rot64.astype(np.float32)
     headings = head64.astype(np.float32)
     offsets = np.array([c.offset for c in clips])
     lengths = np.array([c.length for c in clips])
-    features = compute_features(root64, rot64, head64, offsets, lengths)
+    features = compute_features(root64, rot64, head64, offsets, lengths,
+                                boundary_rotations=boundary)
     weights = lee_joint_weights(skeleton)
     cost = transition_costs(features.boundary_pose, features.boundary_velocity,
                             features.boundary_root, weights)

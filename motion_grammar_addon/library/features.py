@@ -44,14 +44,18 @@ def rotate_xy(xy: np.ndarray, angle: np.ndarray) -> np.ndarray:
     return np.stack([c * x - s * y, s * x + c * y], axis=-1)
 
 
-def compute_features(root_positions: np.ndarray, rotations: np.ndarray, headings: np.ndarray,
-                     offsets: np.ndarray, lengths: np.ndarray) -> ClipFeatures:
+def compute_features(root_positions: np.ndarray, rotations: np.ndarray | None,
+                     headings: np.ndarray, offsets: np.ndarray, lengths: np.ndarray, *,
+                     boundary_rotations: np.ndarray | None = None) -> ClipFeatures:
     """Features of clips laid out as row ranges ``[offsets[c], offsets[c] + lengths[c])``.
 
-    Every clip must have at least 2 frames (velocities need two).
+    Every clip must have at least 2 frames (velocities need two). Only the boundary rows of
+    ``rotations`` are read: a caller without all rows in one array passes them instead as
+    ``boundary_rotations (C, 4, J, 4)``, rows first, first + 1, last - 1 and last of each clip.
     """
     root = np.asarray(root_positions, dtype=np.float64)
-    rotations = np.asarray(rotations)
+    if boundary_rotations is None:
+        rotations = np.asarray(rotations)
     head = np.asarray(headings, dtype=np.float64)
     offsets = np.asarray(offsets, dtype=np.int64)
     lengths = np.asarray(lengths, dtype=np.int64)
@@ -77,13 +81,16 @@ def compute_features(root_positions: np.ndarray, rotations: np.ndarray, headings
 
     # Boundary frames: rows (first, second) and (second-to-last, last) of every clip; only
     # those rows are normalised (row by row, so the values are those of normalising all).
-    def frame_pose(rows: np.ndarray) -> np.ndarray:
-        pose = quat_normalize(rotations[rows])
+    def frame_pose(rows: np.ndarray, which: int) -> np.ndarray:
+        quats = rotations[rows] if boundary_rotations is None else \
+            np.ascontiguousarray(boundary_rotations[:, which], dtype=np.float64)
+        pose = quat_normalize(quats)
         pose[:, 0] = quat_mul(yaw_quat(-head[rows]), pose[:, 0])   # root without heading
         return pose
 
-    def frame_velocity(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        pa, pb = frame_pose(a), frame_pose(b)
+    def frame_velocity(a: np.ndarray, b: np.ndarray,
+                       which: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+        pa, pb = frame_pose(a, which[0]), frame_pose(b, which[1])
         ang = 2.0 * quat_log(quat_mul(quat_inv(pa), pb))          # per-frame rotation vector
         lin = root[b] - root[a]
         lin_local = np.concatenate([rotate_xy(lin[:, :2], -head[a]), lin[:, 2:]], axis=1)
@@ -92,9 +99,9 @@ def compute_features(root_positions: np.ndarray, rotations: np.ndarray, headings
 
     start_a, start_b = offsets, offsets + 1
     end_a, end_b = last - 1, last
-    pose = np.stack([frame_pose(offsets), frame_pose(last)], axis=1)
-    ang_s, root_s = frame_velocity(start_a, start_b)
-    ang_e, root_e = frame_velocity(end_a, end_b)
+    pose = np.stack([frame_pose(offsets, 0), frame_pose(last, 3)], axis=1)
+    ang_s, root_s = frame_velocity(start_a, start_b, (0, 1))
+    ang_e, root_e = frame_velocity(end_a, end_b, (2, 3))
     velocity = np.stack([ang_s, ang_e], axis=1)
     boundary_root = np.stack([
         np.concatenate([root[offsets, 2:3], root_s], axis=1),

@@ -10,28 +10,88 @@ from __future__ import annotations
 
 import csv
 import hashlib
+from collections.abc import Mapping
 from pathlib import Path
 
 from .clips import ActionLibrary
 
 
-def find_provenance_table(folder: Path) -> tuple[Path, dict[str, dict]] | None:
-    """The nearest ``PROVENANCE.tsv`` at or above ``folder``: (its folder, rows by local path)."""
+def find_provenance_table(folder: Path) -> tuple[Path, Mapping[str, dict]] | None:
+    """The nearest ``PROVENANCE.tsv`` at or above ``folder``: (its folder, rows by local path,
+    each with the ``sha256`` of ``SHA256SUMS`` when listed there)."""
     for base in [folder, *list(folder.resolve().parents)[:3]]:
         table = base / "PROVENANCE.tsv"
         if table.is_file():
-            with table.open(newline="", encoding="utf-8") as handle:
-                rows = {row["local_path"]: dict(row)
-                        for row in csv.DictReader(handle, delimiter="\t") if row.get("local_path")}
+            rows = _read_table(table)
             sums = base / "SHA256SUMS"
             if sums.is_file():
+                digests = {}
                 for line in sums.read_text(encoding="utf-8").splitlines():
                     digest, _, name = line.strip().partition("  ")
-                    name = name[2:] if name.startswith("./") else name
-                    if name in rows:
-                        rows[name]["sha256"] = digest
+                    digests[name[2:] if name.startswith("./") else name] = digest
+                rows.digests = digests
             return base.resolve(), rows
     return None
+
+
+class _Rows(Mapping):
+    """A ``PROVENANCE.tsv`` by local path, each row parsed when asked for (a library uses a
+    few of the shared table's hundreds of rows): ``csv.DictReader`` rows, ``sha256`` merged."""
+
+    def __init__(self, fields: list[str], lines: dict[str, str] | None = None,
+                 parsed: dict[str, dict] | None = None) -> None:
+        self.fields, self.lines, self.parsed = fields, lines or {}, parsed or {}
+        self.digests: dict[str, str] = {}
+
+    def __getitem__(self, name: str) -> dict:
+        row = self.parsed.get(name)
+        if row is None:
+            row = self.parsed[name] = _split_row(self.fields, self.lines[name])
+        if name in self.digests:
+            row["sha256"] = self.digests[name]
+        return row
+
+    def __iter__(self):
+        return iter({**self.parsed, **self.lines})
+
+    def __len__(self) -> int:
+        return len({**self.parsed, **self.lines})
+
+
+def _split_row(fields: list[str], line: str) -> dict:
+    """One tab-separated line as ``csv.DictReader`` makes it (missing fields None, extra
+    fields in a list under None)."""
+    values = line.split("\t")
+    row = dict(zip(fields, values))
+    if len(values) < len(fields):
+        row.update(dict.fromkeys(fields[len(values):]))
+    elif len(values) > len(fields):
+        row[None] = values[len(fields):]
+    return row
+
+
+def _read_table(table: Path) -> _Rows:
+    """Rows of a ``PROVENANCE.tsv`` by local path (``csv.DictReader`` with tabs; a plain
+    table, without quotes or carriage returns, is split directly: the same rows, faster)."""
+    text = table.read_text(encoding="utf-8")
+    if '"' in text or "\r" in text or not text:
+        with table.open(newline="", encoding="utf-8") as handle:
+            reader = csv.DictReader(handle, delimiter="\t")
+            parsed = {row["local_path"]: dict(row) for row in reader if row.get("local_path")}
+            return _Rows(list(reader.fieldnames or []), parsed=parsed)
+    lines = text.split("\n")
+    if lines[-1] == "":
+        lines.pop()
+    fields = lines[0].split("\t")
+    if "local_path" not in fields:
+        return _Rows(fields)
+    column = fields.index("local_path")
+    by_path: dict[str, str] = {}
+    for line in lines[1:]:
+        values = line.split("\t", column + 1)          # values[column]: the field itself
+        if line and len(values) > column and values[column]:   # (DictReader skips blanks)
+            by_path[values[column]] = line
+    return _Rows(fields, by_path)
 
 
 class ProvenanceRecorder:

@@ -420,6 +420,24 @@ def _positions(skeleton: Skeleton, columns: np.ndarray, position_columns: dict,
     return root, translations
 
 
+def _rotation_planes(skeleton: Skeleton, columns: np.ndarray, layout=None) -> np.ndarray:
+    """Local quaternions of every joint from channel-major ``columns``, component-major
+    ``(4, J, F)``: ``_values_to_motion``'s rotations are ``planes.transpose(2, 1, 0)``."""
+    by_order, _positions_columns, unrotated = layout or _channel_layout(skeleton)
+    planes = np.empty((4, skeleton.num_joints, columns.shape[1]))
+    every = list(range(skeleton.num_joints))
+    for order, (joints, cols) in by_order.items():
+        angles = columns[np.array(cols).T]                  # (len(order), Jg, F)
+        if joints == every:                                 # one order for all joints
+            euler_components_to_quat(angles, order, out=planes)
+        else:
+            planes[:, joints] = euler_components_to_quat(angles, order)
+    if unrotated:
+        planes[0, unrotated] = 1.0
+        planes[1:, unrotated] = 0.0
+    return planes
+
+
 def _values_to_motion(skeleton: Skeleton, values: np.ndarray, fps: float, name: str) -> Motion:
     frames = values.shape[0]
     J = skeleton.num_joints
@@ -460,6 +478,17 @@ class BVHData:
         return _values_to_motion(self.skeleton, values, self.fps if fps is None else fps,
                                  self.name)
 
+    def planes(self, frames: np.ndarray | slice | None = None, layout=None):
+        """Frames ``frames`` as ``(quaternion planes (4, J, F), root positions (F, 3), joint
+        translations (F, J, 3) or None)``: the values of :meth:`motion` with the rotations
+        component-major (``Motion.rotations == planes.transpose(2, 1, 0)``), the layout that
+        vectorised conversions on them want. ``layout``: ``_channel_layout(skeleton)``."""
+        values = self.values if frames is None else self.values[frames]
+        columns = values.T                 # gathered per rotation order, no transposed copy
+        layout = layout or _channel_layout(self.skeleton)
+        root, translations = _positions(self.skeleton, columns, layout[1], values.shape[0])
+        return _rotation_planes(self.skeleton, columns, layout), root, translations
+
     def positions(self, frames: np.ndarray | slice | None = None):
         """Only ``Motion.root_positions`` and ``Motion.joint_translations`` of ``frames``."""
         values = self.values if frames is None else self.values[frames]
@@ -471,7 +500,8 @@ class BVHData:
 class _Header:
     """The parsed HIERARCHY and MOTION header of a file, and where its frame lines start."""
 
-    def __init__(self, data: bytes, source: str) -> None:
+    def __init__(self, data: bytes, source: str,
+                 skeletons: dict[str, Skeleton] | None = None) -> None:
         match = _MOTION_RE.search(data)
         header_end = match.start() if match else len(data)
         try:
@@ -482,10 +512,15 @@ class _Header:
             raise BVHError("not a BVH file: binary data", where=f"{source}:1",
                            hint="a BVH file is text starting with HIERARCHY")
         motion_line = data.count(b"\n", 0, match.start()) + 1 if match else None
-        skeleton = _fast_hierarchy(header_text) if match else None
-        if skeleton is None:           # unusual layout or an error: the line-numbered parser
-            tokens = _Tokens(header_text, source, motion_line)
-            skeleton = _parse_hierarchy(tokens)
+        # files of one capture session repeat the same HIERARCHY text: parsed once per text
+        skeleton = skeletons.get(header_text) if skeletons is not None and match else None
+        if skeleton is None:
+            skeleton = _fast_hierarchy(header_text) if match else None
+            if skeleton is None:       # unusual layout or an error: the line-numbered parser
+                tokens = _Tokens(header_text, source, motion_line)
+                skeleton = _parse_hierarchy(tokens)
+            if skeletons is not None and match:
+                skeletons[header_text] = skeleton
         self.skeleton = skeleton
         if match is None or motion_line is None:
             raise BVHError("missing 'MOTION' section after the hierarchy",
@@ -526,9 +561,15 @@ class _Header:
         self.first_frame_line = time_line + 1
 
 
-def parse_bvh_data(data: bytes, source: str = "<bvh>") -> BVHData:
-    """Parse BVH file contents up to the channel values; ``source`` names the file in errors."""
-    header = _Header(data, source)
+def parse_bvh_data(data: bytes, source: str = "<bvh>", *,
+                   skeletons: dict[str, Skeleton] | None = None) -> BVHData:
+    """Parse BVH file contents up to the channel values; ``source`` names the file in errors.
+
+    ``skeletons`` (HIERARCHY text -> Skeleton) lets a caller reading many files of one
+    capture session parse their shared hierarchy once: files with the same text get the same
+    (read-only) ``Skeleton`` object.
+    """
+    header = _Header(data, source, skeletons)
     values = _parse_motion_block(header.body, header.first_frame_line, header.frames,
                                  header.skeleton.num_channels, source, header.frames_line)
     log.debug("read %s: %d joints, %d frames at %g fps", source, header.skeleton.num_joints,
@@ -554,10 +595,11 @@ def read_bvh(path: str | Path) -> Motion:
     return read_bvh_data(path).motion()
 
 
-def read_bvh_data(path: str | Path) -> BVHData:
-    """:func:`read_bvh` up to the channel values (see :class:`BVHData`)."""
+def read_bvh_data(path: str | Path, *, skeletons: dict[str, Skeleton] | None = None) -> BVHData:
+    """:func:`read_bvh` up to the channel values (see :class:`BVHData`; ``skeletons`` as in
+    :func:`parse_bvh_data`)."""
     path = Path(path)
-    return parse_bvh_data(_read_bytes(path), str(path))
+    return parse_bvh_data(_read_bytes(path), str(path), skeletons=skeletons)
 
 
 def read_bvh_skeleton(path: str | Path) -> tuple[Skeleton, int, float]:
@@ -666,9 +708,15 @@ def has_converter_tpose(motion: Motion) -> bool:
     """
     if motion.num_frames < 2 or motion.skeleton.num_joints < 2:
         return False
-    identity = np.all(motion.rotations[0, :, 1:] == 0.0, axis=-1)       # (J,)
-    same_root = np.array_equal(motion.root_positions[0], motion.root_positions[1])
-    mostly_zero = identity.sum() >= 0.5 * motion.skeleton.num_joints
+    return is_converter_tpose(motion.rotations[0], motion.root_positions[:2])
+
+
+def is_converter_tpose(first_rotations: np.ndarray, first_roots: np.ndarray) -> bool:
+    """:func:`has_converter_tpose` from frame 0's local quaternions ``(J, 4)`` and the root
+    positions of frames 0 and 1 ``(2, 3)`` (a motion of at least 2 frames and 2 joints)."""
+    identity = np.all(first_rotations[:, 1:] == 0.0, axis=-1)            # (J,)
+    same_root = np.array_equal(first_roots[0], first_roots[1])
+    mostly_zero = identity.sum() >= 0.5 * first_rotations.shape[0]
     return bool(same_root and mostly_zero)
 
 

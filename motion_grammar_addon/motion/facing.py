@@ -33,30 +33,38 @@ def _normalise(name: str) -> str:
     return re.sub(r"[^a-z]", "", name.lower())
 
 
-def hip_joints(skeleton: Skeleton, rest: np.ndarray | None = None) -> tuple[int, int]:
+def hip_pairs(skeleton: Skeleton) -> list[tuple[int, int]]:
+    """Every (left hip, right hip) joint pair found by name, in order of preference."""
+    norm = {_normalise(n): j for j, n in enumerate(skeleton.names)}
+    return [(norm[left], norm[right]) for left, right in HIP_NAME_PAIRS
+            if left in norm and right in norm]
+
+
+def hip_joints(skeleton: Skeleton, rest: np.ndarray | None = None,
+               pairs: list[tuple[int, int]] | None = None) -> tuple[int, int]:
     """Indices of (left hip, right hip) found by name; ValueError naming the joints if none.
 
     Pairs whose rest positions coincide (zero offsets) are skipped when ``rest`` is given.
+    ``pairs``: :func:`hip_pairs` of the skeleton, when the caller has them.
     """
-    norm = {_normalise(n): j for j, n in enumerate(skeleton.names)}
-    for left, right in HIP_NAME_PAIRS:
-        if left in norm and right in norm:
-            lj, rj = norm[left], norm[right]
-            if rest is not None and np.linalg.norm(rest[lj] - rest[rj]) < 1e-6:
-                continue
-            return lj, rj
+    for lj, rj in hip_pairs(skeleton) if pairs is None else pairs:
+        if rest is not None and np.linalg.norm(rest[lj] - rest[rj]) < 1e-6:
+            continue
+        return lj, rj
     raise ValueError(f"no left/right hip joints found among {skeleton.names}; expected names "
                      f"like LeftUpLeg/RightUpLeg, LeftHip/RightHip or LHipJoint/RHipJoint")
 
 
-def heading_angles(skeleton: Skeleton, world_positions: np.ndarray) -> np.ndarray:
+def heading_angles(skeleton: Skeleton, world_positions: np.ndarray,
+                   pairs: list[tuple[int, int]] | None = None) -> np.ndarray:
     """``(F,)`` heading in radians, CCW from +x, of world positions ``(F, J, 3)`` (Z up).
 
     Forward is ``(left_hip - right_hip) x up``: with +x forward and Z up, left is +y.
+    Only the hip joints' positions are read (``pairs`` as in :func:`hip_joints`).
     """
     positions = np.asarray(world_positions, dtype=np.float64)
     rest_like = positions[0] if positions.shape[0] else None
-    lj, rj = hip_joints(skeleton, rest_like)
+    lj, rj = hip_joints(skeleton, rest_like, pairs)
     across = positions[:, lj, :2] - positions[:, rj, :2]        # points to the left
     return np.arctan2(-across[:, 0], across[:, 1])
 

@@ -93,20 +93,22 @@ def euler_to_quat(angles_deg: np.ndarray, order: str, *, degrees: bool = True) -
 
 
 def euler_components_to_quat(angles: np.ndarray, order: str, *,
-                             degrees: bool = True) -> np.ndarray:
+                             degrees: bool = True, out: np.ndarray | None = None) -> np.ndarray:
     """Component-major form of :func:`euler_to_quat`: ``(len(order), ...) -> (4, ...)``.
 
     Working on contiguous per-axis planes is what makes BVH reading fast; the reader gathers
-    each rotation order's columns straight into this layout.
+    each rotation order's columns straight into this layout. ``out`` (4, ...) receives the
+    result when given (for three distinct axes it is written in place).
     """
     axes = _check_order(order)
     angles = np.asarray(angles, dtype=np.float64)
     if angles.shape[0] != len(axes):
         raise ValueError(f"{angles.shape[0]} angles given for rotation order {order!r}")
     half = angles * (np.pi / 360.0 if degrees else 0.5)
-    c, s = np.cos(half), np.sin(half)
+    c = np.cos(half)
+    s = np.sin(half, out=half)
     if len(axes) == 3 and len(set(axes)) == 3:
-        return _tait_bryan_quat(c, s, axes)
+        return _tait_bryan_quat(c, s, axes, out)
     result = None
     for k, axis in enumerate(axes):
         q = np.zeros((4,) + angles.shape[1:])
@@ -114,21 +116,45 @@ def euler_components_to_quat(angles: np.ndarray, order: str, *,
         q[1 + axis] = s[k]
         result = q if result is None else np.moveaxis(
             quat_mul(np.moveaxis(result, 0, -1), np.moveaxis(q, 0, -1)), -1, 0)
+    if out is not None:
+        out[...] = result
+        return out
     return result
 
 
-def _tait_bryan_quat(c: np.ndarray, s: np.ndarray, axes: tuple[int, ...]) -> np.ndarray:
-    """Closed form of ``q_i(a) q_j(b) q_k(c)`` for distinct axes, component-major."""
+def _tait_bryan_quat(c: np.ndarray, s: np.ndarray, axes: tuple[int, ...],
+                     out: np.ndarray | None = None) -> np.ndarray:
+    """Closed form of ``q_i(a) q_j(b) q_k(c)`` for distinct axes, component-major.
+
+    ``w = c1 c2 c3 - sigma s1 s2 s3`` etc. (``sigma`` = +-1, ``e_i x e_j = sigma e_k``) with
+    ``sigma`` applied as the sign of the operation: ``a - (-1 b) c == a + b c`` exactly, so
+    this is the product form's values bit for bit. Overwrites ``c`` and ``s`` (scratch).
+    """
+    if c.ndim < 2:                                   # one set of angles: (3,) planes
+        q = _tait_bryan_quat(c.reshape(3, 1), s.reshape(3, 1), axes).reshape(4)
+        if out is None:
+            return q
+        out[...] = q
+        return out
     i, j, k = axes
-    sigma = 1.0 if (j - i) % 3 == 1 else -1.0        # e_i x e_j = sigma e_k
+    plus = (j - i) % 3 == 1                          # sigma = +1
     c1, c2, c3 = c
     s1, s2, s3 = s
-    c1c2, s1s2, s1c2, c1s2 = c1 * c2, s1 * s2, s1 * c2, c1 * s2
-    out = np.empty((4,) + c.shape[1:])
-    out[0] = c1c2 * c3 - sigma * s1s2 * s3
-    out[1 + i] = s1c2 * c3 + sigma * c1s2 * s3
-    out[1 + j] = c1s2 * c3 - sigma * s1c2 * s3
-    out[1 + k] = c1c2 * s3 + sigma * s1s2 * c3
+    s1c2 = s1 * c2
+    c1c2 = np.multiply(c1, c2, out=c2)
+    c1s2 = np.multiply(c1, s2, out=c1)
+    s1s2 = np.multiply(s1, s2, out=s1)
+    tmp = s2                                        # free from here on
+    out = np.empty((4,) + c.shape[1:]) if out is None else out
+    minus_sigma, plus_sigma = (np.subtract, np.add) if plus else (np.add, np.subtract)
+    np.multiply(c1c2, c3, out=out[0])
+    minus_sigma(out[0], np.multiply(s1s2, s3, out=tmp), out=out[0])
+    np.multiply(s1c2, c3, out=out[1 + i])
+    plus_sigma(out[1 + i], np.multiply(c1s2, s3, out=tmp), out=out[1 + i])
+    np.multiply(c1s2, c3, out=out[1 + j])
+    minus_sigma(out[1 + j], np.multiply(s1c2, s3, out=tmp), out=out[1 + j])
+    np.multiply(c1c2, s3, out=out[1 + k])
+    plus_sigma(out[1 + k], np.multiply(s1s2, c3, out=tmp), out=out[1 + k])
     return out
 
 
