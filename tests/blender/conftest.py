@@ -76,6 +76,13 @@ def engine(mg):
     return mg("motion_grammar_addon")
 
 
+@pytest.fixture(scope="session")
+def library(mg):
+    """The shipped sample library, loaded through the add-on's package."""
+    lib = mg("motion_grammar_addon.library")
+    return lib.load_library(lib.default_library_path())
+
+
 @pytest.fixture(autouse=True)
 def empty_scene():
     bpy.ops.wm.read_homefile(use_empty=True)

@@ -18,12 +18,6 @@ PLAYS = REPO / "motion_grammar_addon" / "data" / "plays"
 
 
 @pytest.fixture(scope="module")
-def library(mg):
-    lib = mg("motion_grammar_addon.library")
-    return lib.load_library(lib.default_library_path())
-
-
-@pytest.fixture(scope="module")
 def plan(mg, library):
     """A real plan from F's synthesiser (short run) for the shipped Pass and Shoot play."""
     diagram = mg("motion_grammar_addon.tactics").load_diagram(PLAYS / "pass_and_shoot.json")

@@ -31,12 +31,6 @@ NAMES = ("pass_and_shoot", "screen", "give_and_go")
 
 
 @pytest.fixture(scope="module")
-def library(mg):
-    lib = mg("motion_grammar_addon.library")
-    return lib.load_library(lib.default_library_path())
-
-
-@pytest.fixture(scope="module")
 def plans(mg, library):
     synth = mg("motion_grammar_addon.synthesis")
     return [synth.synthesize(PLAYS / f"{name}.json", library, "basketball", seed=0,
