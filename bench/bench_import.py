@@ -18,12 +18,15 @@ Blender / ours per row, the lowest row ratio and the overall ratio (sums over th
 where our time goes (engine build, of which the MOTION text parse; Blender Actions, of which
 the key writes; the .mglib save).
 
-What bounds the small rows: our import costs a per-value text parse (numpy's C parser, about
-60-70 ns a value) and a per-key RNA write (``keyframe_points.add`` and ``foreach_set`` of
-``co``, about 50-75 ns a key: BezTriple ``co`` has no raw access), plus fixed costs per import
-(operator, armature, .mglib) and per file; Blender's importer costs about 25-35 ms per file
-whatever its length. Six short cmu16 takes (120 frames, 127 F-Curves each) leave it little
-per-frame work to lose against.
+What bounds the small rows (measured on 2 shared cores, bpy 4.5): our import costs a
+per-value text parse (numpy's C parser, 60-75 ns a value) and a per-key RNA write
+(``keyframe_points.add`` plus ``foreach_set`` of ``co``, 45-75 ns a key: BezTriple ``co`` has
+no raw access), plus about 7 ms per import (operator and view-layer updates, reference
+armature, .mglib, template Action) and 1-1.5 ms per SNU take of Euler -> quaternion -> court
+frame conversion; Blender's importer costs 25-35 ms per file whatever its length. Six short
+cmu16 takes (721 frames, 127 F-Curves each): parse 5 ms + keys 7 ms + fixed 7 ms already
+exceed a tenth of Blender's 165 ms. Six SNU takes: parse 24 ms + keys 21 ms + conversion
+8 ms of about 80 ms against Blender's 750-800 ms.
 
 Run: ``make bench`` (isolated HOME/TMPDIR) or ``.venv/bin/python bench/bench_import.py``
 (3.5-5 minutes, Blender's side is most of it; ``--repeat-large 1`` about 2).

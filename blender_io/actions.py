@@ -6,9 +6,12 @@ translation channels, ``location`` (3 curves). Keys are added with ``keyframe_po
 filled with ``foreach_set`` (no per-key Python), so this works the same on 4.5 and on 5.0,
 where ``Action.fcurves`` is gone. The conversion from the engine's local quaternions is exact
 (see ``armature.py``): ``p_j = C_j^-1 q_j C_j``, ``l_j = C_j^-1 (t_j - offset_j)``.
-For the many clips of a library, ``write_clip_actions`` converts all their frames in one
-pass and gathers one key table. What remains per key is Blender's: ``keyframe_points.add``
-and the two ``foreach_set`` go item by item through RNA (about 70 ns a key on 4.5).
+For the many clips of a library, ``write_library_actions`` converts their frames block by
+block straight into key tables, and every clip's Action is a copy of one template Action
+holding the curves and groups (``write_clip_actions`` does the same from ``PoseChannels``).
+What remains per key is Blender's: ``keyframe_points.add`` and ``foreach_set("co")`` go item
+by item through RNA (45-75 ns a key on 4.5); ``interpolation`` is copied from a uint8 buffer
+(about 4 ns a key).
 
 ``placed_motion_arrays`` lets the NLA side (helper H) put a clip at a court position and
 heading before writing it.

@@ -352,8 +352,9 @@ def _diagnose_motion_block(data: bytes, first_line: int, frames: int, channels: 
 
 
 def _parse_motion_block(data: bytes, first_line: int, frames: int, channels: int,
-                        source: str, frames_line: int) -> np.ndarray:
-    """All MOTION values as ``(frames, channels)``.
+                        source: str, frames_line: int, start: int = 0) -> np.ndarray:
+    """All MOTION values as ``(frames, channels)``, from ``data[start:]`` (so a caller with
+    the whole file need not copy its frame lines out of it).
 
     Fast path: numpy's C text parser reads the whole block at once; the result is accepted
     only if it has exactly ``frames`` rows of ``channels`` finite values (it already rejects
@@ -361,19 +362,22 @@ def _parse_motion_block(data: bytes, first_line: int, frames: int, channels: int
     """
     if frames == 0 or channels == 0:
         values = np.zeros((frames, channels))
-        if data.strip() or (frames and not channels):
-            raise _diagnose_motion_block(data, first_line, frames, channels, source,
+        if data[start:].strip() or (frames and not channels):
+            raise _diagnose_motion_block(data[start:], first_line, frames, channels, source,
                                          frames_line)
         return values
+    stream = io.BytesIO(data)                        # shares the bytes object, no copy
+    stream.seek(start)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")          # loadtxt warns on an empty block
-            values = np.loadtxt(io.BytesIO(data), dtype=np.float64, comments=None, ndmin=2)
+            values = np.loadtxt(stream, dtype=np.float64, comments=None, ndmin=2)
     except ValueError:
         values = None
     if (values is None or values.shape != (frames, channels)
             or not np.isfinite(values).all()):
-        raise _diagnose_motion_block(data, first_line, frames, channels, source, frames_line)
+        raise _diagnose_motion_block(data[start:], first_line, frames, channels, source,
+                                     frames_line)
     return values
 
 
@@ -533,7 +537,9 @@ class _Header:
             if newline < 0:
                 break
             starts.append(newline + 1)
-        lines = [data[a:b - 1] for a, b in zip(starts, starts[1:])] + [data[starts[-1]:]]
+        lines = [data[a:b - 1] for a, b in zip(starts, starts[1:])]
+        if len(starts) < 4:                          # the file ends before any frame line
+            lines.append(data[starts[-1]:])
         if len(lines) < 3:
             raise BVHError("truncated MOTION header, expected 'Frames:' and 'Frame Time:'",
                            where=f"{source}:{motion_line}", hint="the file is truncated")
@@ -557,8 +563,14 @@ class _Header:
             raise BVHError(f"frame time must be a positive number of seconds, found "
                            f"{time_text!r}", where=f"{source}:{time_line}",
                            hint="for 30 fps write 0.0333333")
-        self.body = lines[3] if len(lines) > 3 else b""
+        self.data = data
+        self.body_start = starts[3] if len(starts) > 3 else len(data)  # frame lines from here
         self.first_frame_line = time_line + 1
+
+    @property
+    def body(self) -> bytes:
+        """The frame lines (a copy; the reader parses them in place, see ``body_start``)."""
+        return self.data[self.body_start:]
 
 
 def parse_bvh_data(data: bytes, source: str = "<bvh>", *,
@@ -570,8 +582,9 @@ def parse_bvh_data(data: bytes, source: str = "<bvh>", *,
     (read-only) ``Skeleton`` object.
     """
     header = _Header(data, source, skeletons)
-    values = _parse_motion_block(header.body, header.first_frame_line, header.frames,
-                                 header.skeleton.num_channels, source, header.frames_line)
+    values = _parse_motion_block(data, header.first_frame_line, header.frames,
+                                 header.skeleton.num_channels, source, header.frames_line,
+                                 header.body_start)
     log.debug("read %s: %d joints, %d frames at %g fps", source, header.skeleton.num_joints,
               values.shape[0], _snap_fps(header.frame_time))
     return BVHData(header.skeleton, values, _snap_fps(header.frame_time), Path(source).stem)
