@@ -88,24 +88,11 @@ def save_library(library: ActionLibrary, path: Path, *, compress: bool = True) -
 
 
 def _install(tmp: Path, path: Path) -> None:
-    """Put the finished file ``tmp`` at ``path``.
-
-    An existing file is moved aside first and removed once the new one is in place (it is
-    put back if that fails): a rename onto an existing file makes ext4 allocate and flush the
-    new file's blocks on the spot (1-3 ms for a small library, 40 ms for 60 MB), a rename to
-    a free name leaves that to the usual writeback.
-    """
-    if not path.is_file():
-        tmp.replace(path)
-        return
-    aside = path.with_name(path.name + ".old")
-    path.replace(aside)
-    try:
-        tmp.replace(path)
-    except OSError:
-        aside.replace(path)
-        raise
-    aside.unlink(missing_ok=True)
+    """Put the finished file ``tmp`` at ``path`` in one atomic rename, so a crash at any
+    moment leaves either the old library or the new one at ``path``, never neither.
+    (Moving the old file aside first would spare ext4's flush on a rename over an existing
+    file, 1-3 ms for a small library, but leaves a moment with no file at ``path``.)"""
+    tmp.replace(path)
 
 
 def read_header(path: Path) -> dict:
