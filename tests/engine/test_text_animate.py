@@ -26,24 +26,14 @@ REPO = Path(__file__).resolve().parents[2]
 pytestmark = pytest.mark.usefixtures("vector_cache")
 
 
-@pytest.fixture(scope="module")
-def library(sample_library):
-    return sample_library
-
-
-@pytest.fixture(scope="module")
-def mapper(library_mapper):
-    return library_mapper
-
-
 def _player(plan: dict, pid: str) -> dict:
     return next(p for p in plan["players"] if p["id"] == pid)
 
 
-def test_basketball_script_stages_a_valid_diagram(mapper):
+def test_basketball_script_stages_a_valid_diagram(library_mapper):
     parsed = extract_script("A3 sets a screen on D2 and A2 cuts to the basket. "
                             "A1 passes the ball to A2. A2 shoots.")
-    staging = stage_script(parsed, mapper)
+    staging = stage_script(parsed, library_mapper)
     diagram = load_diagram(staging.diagram)          # valid diagram@1
     analysis = analyse(diagram, "basketball")        # and a feasible play
     assert analysis.ball_holder == "A1"
@@ -54,9 +44,9 @@ def test_basketball_script_stages_a_valid_diagram(mapper):
     assert labels[("A2", "cut")] in {"run", "walk"} and labels[("A3", "screen")] == "screen"
 
 
-def test_script_to_plan_acts_out_the_pass_and_layup(library, mapper):
+def test_script_to_plan_acts_out_the_pass_and_layup(sample_library, library_mapper):
     result = animate_script("A1 passes the ball to A2, who drives to the basket and lays it in.",
-                            library, mapper=mapper, seed=1, time_limit=8.0)
+                            sample_library, mapper=library_mapper, seed=1, time_limit=8.0)
     plan = result.plan
     assert plan["format"] == "motion-grammar/plan@1" and result.feasible, plan["violations"]
     a1, a2 = _player(plan, "A1"), _player(plan, "A2")
@@ -69,9 +59,9 @@ def test_script_to_plan_acts_out_the_pass_and_layup(library, mapper):
     assert plan["text"]["f_word"] > 0 and len(plan["text"]["choices"]) == 3
 
 
-def test_everyday_script_walks_to_the_named_place(library, mapper):
+def test_everyday_script_walks_to_the_named_place(sample_library, library_mapper):
     door = (3.0, 8.5)
-    result = animate_script("Alice walks to the door.", library, mapper=mapper,
+    result = animate_script("Alice walks to the door.", sample_library, mapper=library_mapper,
                             scene={"door": door}, seed=0, time_limit=6.0)
     path = np.asarray(_player(result.plan, "Alice")["root_path"])
     assert np.hypot(*(path[-1, :2] - door)) < 1.0
@@ -79,17 +69,17 @@ def test_everyday_script_walks_to_the_named_place(library, mapper):
     assert result.plan["text"]["places"]["door"] == list(door)
 
 
-def test_unknown_place_is_reported_and_placed(mapper):
+def test_unknown_place_is_reported_and_placed(library_mapper):
     parsed = extract_script("Bob runs to the fountain.")
-    staging = stage_script(parsed, mapper)
+    staging = stage_script(parsed, library_mapper)
     assert any(p.word == "fountain" and "not in the scene" in p.message
                for p in staging.problems)
     assert "fountain" in staging.places
 
 
-def test_script_without_actions_is_refused(library, mapper):
+def test_script_without_actions_is_refused(sample_library, library_mapper):
     with pytest.raises(TextError, match="no action"):
-        animate_script("The sky is blue.", library, mapper=mapper)
+        animate_script("The sky is blue.", sample_library, mapper=library_mapper)
 
 
 def test_cli_text_animate_writes_a_plan(tmp_path):

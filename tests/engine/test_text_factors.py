@@ -13,16 +13,6 @@ from motion_grammar_addon.text.factors import (global_alignment, local_alignment
 pytestmark = pytest.mark.usefixtures("vector_cache")
 
 
-@pytest.fixture(scope="module")
-def library(sample_library):
-    return sample_library
-
-
-@pytest.fixture(scope="module")
-def mapper(library_mapper):
-    return library_mapper
-
-
 def test_minimum_spanning_tree_of_a_line_and_a_square():
     line = np.array([[0.0, 0], [3, 0], [1, 0], [2, 0]])
     assert sorted(tuple(sorted(e)) for e in minimum_spanning_tree(line)) == \
@@ -32,10 +22,11 @@ def test_minimum_spanning_tree_of_a_line_and_a_square():
     assert len(edges) == 4 and all(4 in e for e in edges)     # the centre joins all corners
 
 
-def test_global_alignment_is_small_when_the_places_are_reached(library, mapper):
+def test_global_alignment_is_small_when_the_places_are_reached(sample_library, library_mapper):
     scene = {"door": (3.0, 8.5), "table": (-3.0, 4.0)}
-    result = animate_script("Alice walks to the door, then she runs to the table.", library,
-                            mapper=mapper, scene=scene, seed=0, time_limit=6.0)
+    result = animate_script("Alice walks to the door, then she runs to the table.",
+                            sample_library, mapper=library_mapper, scene=scene, seed=0,
+                            time_limit=6.0)
     eta, edges = global_alignment(result.plan, result.staging)
     assert len(edges) == 1 and {edges[0][0], edges[0][1]} == {"Alice walk", "Alice run"}
     path = np.asarray(result.plan["players"][0]["root_path"])
@@ -46,20 +37,20 @@ def test_global_alignment_is_small_when_the_places_are_reached(library, mapper):
     assert text["f_global"] == pytest.approx(eta, abs=1e-6) and "f_local" in text
 
 
-def test_local_alignment_pairs_consecutive_interactions(library, mapper):
+def test_local_alignment_pairs_consecutive_interactions(sample_library, library_mapper):
     result = animate_script("A1 passes the ball to A2. A2 passes the ball back to A1.",
-                            library, mapper=mapper, seed=0, time_limit=6.0)
+                            sample_library, mapper=library_mapper, seed=0, time_limit=6.0)
     delta, pairs = local_alignment(result.plan, 30.0)
     assert [(a, b) for a, b, _ in pairs] == [("pass A1->A2", "pass A2->A1")]
     assert delta == pytest.approx(pairs[0][2]) and delta >= 0
-    single = animate_script("A1 passes the ball to A2.", library, mapper=mapper, seed=0,
-                            time_limit=4.0)
+    single = animate_script("A1 passes the ball to A2.", sample_library,
+                            mapper=library_mapper, seed=0, time_limit=4.0)
     assert local_alignment(single.plan, 30.0) == (0.0, [])
 
 
 @pytest.mark.parametrize("verb,gait", [("walks", "walk"), ("runs", "run")])
-def test_the_verb_decides_how_the_character_moves(library, mapper, verb, gait):
-    result = animate_script(f"Alice {verb} to the door.", library, mapper=mapper,
+def test_the_verb_decides_how_the_character_moves(sample_library, library_mapper, verb, gait):
+    result = animate_script(f"Alice {verb} to the door.", sample_library, mapper=library_mapper,
                             scene={"door": (3.0, 4.0), "Alice": (-2.0, 6.0)}, seed=1,
                             time_limit=6.0)
     tokens = result.plan["players"][0]["action_string"]
