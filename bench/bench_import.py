@@ -237,6 +237,16 @@ def main() -> int:
         print(f"RATIO blender/ours = {total_blender / total_ours:.1f} over all rows "
               f"(ours {total_ours:.2f} s, blender {total_blender:.2f} s); lowest row "
               f"{low:.1f} ({low_label})")
+        # the two kinds of row answer different questions: whole data sets (throughput on
+        # the files a user imports) and a few short files (our fixed per-import work, which
+        # Blender's importer does not do: features, transition costs, the .mglib)
+        for kind, rows_of_kind in (("whole data sets", [r for r in ratios if " all" in r[1]
+                                                        or "folder" in r[1]]),
+                                   ("small sets", [r for r in ratios if r[1].endswith(
+                                       f" {args.small}")])):
+            if rows_of_kind:
+                worst, worst_label = min(rows_of_kind)
+                print(f"lowest ratio on {kind}: {worst:.1f}x ({worst_label})")
         if not args.no_phases:
             _phases("the snu .lab folder", [('FOLDER', str(snu_root), "")])
             for name in ("snu", "cmu16"):
