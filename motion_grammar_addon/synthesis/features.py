@@ -5,6 +5,13 @@ starts, in this clip's start frame: the end displacement plus one frame of the e
 so consecutive clips neither stall nor jump), heading change, length in frames, the frame
 offset and local pose of the terminal's key event, and the local path of every frame. The
 synthesiser only ever indexes these arrays.
+
+Per library frame there is also a *body proxy* for the collision factor: the floor-plane
+offsets of a few joints (pelvis = the root, chest, head) from the root, in the frame's own
+heading frame. Placing a frame's root at a world pose [x, y, heading] places its proxy with
+the same rotation, so at sampling time the proxy is only rotated and moved, never
+recomputed (forward kinematics runs once, here, over the few joints it needs; about 15 ms
+for the SNU library).
 """
 
 from __future__ import annotations
@@ -14,6 +21,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import SynthesisError
+from ..motion.fk import forward_kinematics
+from ..motion.motion import Motion
+from ..scene.stitch import STITCH_FRAMES
 
 # Which clip event marks the terminal's key moment, and where it falls when unannotated
 # (fraction of the clip length).
@@ -29,6 +39,79 @@ EVENT_KEYS: dict[str, tuple[tuple[str, ...], float]] = {
     "hold": (("pickup", "catch"), 0.3),
     "feint": (("contact",), 0.5),
 }
+
+
+# Joints standing for the body in the collision test, after the root (pelvis): the first
+# name of each group that the skeleton has (case-insensitive). Hands are left out on
+# purpose: in the SNU two-person takes a guard's hand comes within 0.08 m (floor plane) of
+# the dribbler's torso without any contact (it is above or below it), so hands in the floor
+# plane would flag real, clean defence.
+BODY_JOINTS: tuple[tuple[str, tuple[str, ...]], ...] = (
+    ("chest", ("Spine2", "Chest", "UpperChest", "Spine1", "spine_03", "Spine")),
+    ("head", ("Head", "Neck")),
+)
+
+
+def _joint_named(names: list[str], candidates: tuple[str, ...]) -> int | None:
+    """Index of the first candidate name the skeleton has (case-insensitive): skeletons
+    other than SNU's name their spine and head joints differently."""
+    lowered = {n.lower(): i for i, n in enumerate(names)}
+    for c in candidates:
+        if c.lower() in lowered:
+            return lowered[c.lower()]
+    return None
+
+
+def body_offsets(library, rows: np.ndarray) -> tuple[np.ndarray, tuple[str, ...]]:
+    """Body proxy per library row: ``(len(rows), P)`` floor-plane offsets from the root as
+    complex numbers ``x + iy`` (placing them is one complex multiply), in the frame's own
+    heading frame (+x = the hip heading the local paths use); point 0 is the root itself
+    ("pelvis", offset 0), then the :data:`BODY_JOINTS`. Also the points' body-part names.
+
+    A library without a skeleton or frame arrays (a synthetic test library) gets the root
+    alone, so the collision factor falls back to root distances.
+    """
+    rows = np.asarray(rows, dtype=np.int64)
+    root_only = np.zeros((rows.shape[0], 1), dtype=np.complex128), ("pelvis",)
+    skeleton = getattr(library, "skeleton", None)
+    root = getattr(library, "root_positions", None)
+    rot = getattr(library, "rotations", None)
+    head = getattr(library, "headings", None)
+    if skeleton is None or root is None or rot is None or head is None:
+        return root_only
+    found = [(_joint_named(list(skeleton.names), names), part) for part, names in BODY_JOINTS]
+    found = [(j, part) for j, part in found if j is not None and j != 0]
+    if not found:
+        return root_only
+    q = np.asarray(rot[rows], dtype=np.float64)
+    q /= np.linalg.norm(q, axis=-1, keepdims=True)
+    r = np.asarray(root[rows], dtype=np.float64)
+    pos = forward_kinematics(Motion(skeleton, r, q, float(library.fps)),
+                             joints=[j for j, _ in found])
+    rel = (pos[:, :, 0] - r[:, None, 0]) + 1j * (pos[:, :, 1] - r[:, None, 1])
+    turn = np.exp(-1j * np.asarray(head, dtype=np.float64)[rows])[:, None]
+    out = np.zeros((rows.shape[0], len(found) + 1), dtype=np.complex128)
+    out[:, 1:] = rel * turn
+    return out, ("pelvis",) + tuple(part for _, part in found)
+
+
+def seam_weights(length: np.ndarray, delta: int = STITCH_FRAMES) -> np.ndarray:
+    """Per row of back-to-back clips of ``length`` frames, ``(rows, 2)``: the share of the
+    jump at the clip's first frame (column 0, negative) and at its last frame (column 1)
+    that the scene's Stitch (``scene.stitch``) adds to the row: -/+ w/2 with ``w = cos(pi/2
+    * t / span)``, t frames from the seam, span = min(delta, length - 1). The rendered pose
+    near a seam is the clips' pose plus these shares of the jump; the collision proxy adds
+    the same (first order: the Stitch warps rotations, the proxy moves its points)."""
+    length = np.asarray(length, dtype=np.int64)
+    starts = np.concatenate(([0], np.cumsum(length)[:-1]))
+    pos = np.arange(int(length.sum())) - np.repeat(starts, length)
+    n = np.repeat(length, length)
+    span = np.maximum(np.minimum(delta, n - 1), 1).astype(np.float64)
+
+    def window(t: np.ndarray) -> np.ndarray:
+        return np.where(t <= span, np.cos(0.5 * np.pi * np.minimum(t, span) / span), 0.0)
+
+    return np.stack([-0.5 * window(pos), 0.5 * window(n - 1 - pos)], axis=1)
 
 
 @dataclass
@@ -96,6 +179,17 @@ class LibraryFeatures:
             mid_pose[i] = lp[(clip.length - 1) // 2]
         self.offset = np.cumsum(np.concatenate(([0], length[:-1])))
         self.path_rows = np.concatenate(self.local_paths)   # all local paths back to back
+        # the body proxy of every row of path_rows (same order, see body_offsets) and the
+        # turn of each row's heading frame from its clip's start (exp(i local heading));
+        # for the Stitch at a seam (instantiate.place_body): each clip's first proxy, its
+        # last one extrapolated by one frame, and every row's share of the seams' jumps
+        lib_rows = np.concatenate([np.arange(c.offset, c.offset + c.length) for c in clips])
+        self.body, self.body_names = body_offsets(library, lib_rows)
+        self.path_turn = np.exp(1j * self.path_rows[:, 2])
+        last = self.offset + length - 1
+        self.body_first = self.body[self.offset]
+        self.body_extrap = 2.0 * self.body[last] - self.body[np.maximum(last - 1, self.offset)]
+        self.seam_share = seam_weights(length)
         self.advance = advance
         self.length = length
         self.event = event

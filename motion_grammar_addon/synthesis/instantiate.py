@@ -3,13 +3,15 @@
 Clip k starts at scene frame ``start[k]`` (clips follow each other without overlap) at the
 root placement ``place[k] = (x, y, heading)``; placements compose each clip's root advance
 and heading change from the player's start circle and facing. The per-frame root path is the
-clips' local paths rotated and moved to their placements. All of it is a handful of numpy
-operations over the clips, so a jump only re-instantiates the player it changed.
+clips' local paths rotated and moved to their placements, and so is the per-frame body
+proxy (pelvis, chest, head in the floor plane) that the collision factor compares. All of it
+is a handful of numpy operations over the clips, so a jump only re-instantiates the player
+it changed.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -29,6 +31,9 @@ class Instance:
     mid_frame: np.ndarray    # (n,)
     mid_pose: np.ndarray     # (n,3)
     steer: np.ndarray | None = None   # (n,) heading offset of each placement (radians)
+    rows: np.ndarray | None = None    # (frames,) row of features.path_rows of each frame
+    _body: np.ndarray | None = field(default=None, repr=False, compare=False)
+    _reach: float = field(default=0.0, repr=False, compare=False)
 
     @property
     def num_frames(self) -> int:
@@ -47,6 +52,33 @@ class Instance:
         f = np.asarray(frames, dtype=np.int64)
         last = self.path.shape[0] - 1
         return self.path[np.minimum(np.maximum(f, 0), last)]
+
+    def body(self, features: LibraryFeatures) -> np.ndarray:
+        """World floor-plane body proxy ``(frames, P)`` (complex x + iy; see
+        :func:`place_body`). Made on first use and kept: provisional instances (a proposal's
+        intermediate states) never pay for it, and it is derived data, so the instance stays
+        immutable in meaning."""
+        if self._body is None:
+            if self.rows is None:
+                self._body = (self.path[:, 0] + 1j * self.path[:, 1])[:, None]
+            else:
+                self._body = place_body(features, self.path, self.rows, self.clips,
+                                        np.diff(self.start), self.place)
+                self._reach = float(np.abs(self._body - self._body[:, :1]).max())
+        return self._body
+
+    def reach(self, features: LibraryFeatures) -> float:
+        """How far any proxy point gets from the root (metres): two players whose roots
+        stay farther apart than their reaches plus a body radius cannot touch."""
+        self.body(features)
+        return self._reach
+
+    def body_at(self, features: LibraryFeatures, frames: np.ndarray) -> np.ndarray:
+        """The body proxy ``(m, P)`` at scene frames, held at the last frame after the end
+        like :meth:`pose_at`."""
+        body = self.body(features)
+        f = np.asarray(frames, dtype=np.int64)
+        return body[np.minimum(np.maximum(f, 0), body.shape[0] - 1)]
 
 
 def _to_world(place: np.ndarray, local: np.ndarray) -> np.ndarray:
@@ -102,6 +134,30 @@ def instantiate(features: LibraryFeatures, clips: np.ndarray, start_pose: np.nda
         frame_place = np.repeat(place[:-1], lengths, axis=0)
         path = _to_world(frame_place, features.path_rows[rows])
     else:
+        rows = None
         path = np.asarray(start_pose, dtype=np.float64)[None, :].copy()
     return Instance(clips=clips, start=start, place=place, path=path, event_frame=ev_frame,
-                    event_pose=ev_pose, mid_frame=mid_frame, mid_pose=mid_pose, steer=steer)
+                    event_pose=ev_pose, mid_frame=mid_frame, mid_pose=mid_pose, steer=steer,
+                    rows=rows)
+
+
+def place_body(features: LibraryFeatures, path: np.ndarray, rows: np.ndarray,
+               clips: np.ndarray, lengths: np.ndarray, place: np.ndarray) -> np.ndarray:
+    """World body proxy ``(frames, P)`` (complex x + iy) of a placed clip sequence: each
+    frame's proxy (``features.body``, in the frame's heading frame) turned by the frame's
+    root heading and moved to the root, as the render places the body on the root path.
+    Near each seam the proxy also gets the share of the seam's jump that the scene's Stitch
+    gives that frame (there the rendered torso blends the two clips' poses, up to 0.25 m
+    from either; with this the proxy stays within about 0.08 m of the rendered joints)."""
+    off = features.body[rows]
+    n = lengths.shape[0]
+    if n > 1 and off.shape[1] > 1:
+        # jump[k]: the Stitch's jump at clip k's first frame (none before 0 or after n-1)
+        jump = np.zeros((n + 1, off.shape[1]), dtype=np.complex128)
+        jump[1:n] = features.body_first[clips[1:]] - features.body_extrap[clips[:-1]]
+        share = features.seam_share[rows]
+        off += share[:, :1] * np.repeat(jump[:-1], lengths, axis=0)
+        off += share[:, 1:] * np.repeat(jump[1:], lengths, axis=0)
+    # the frame's heading: its clip's placement turned by the local path's heading
+    turn = np.repeat(np.exp(1j * place[:-1, 2]), lengths) * features.path_turn[rows]
+    return path[:, :2].view(np.complex128) + turn[:, None] * off

@@ -21,6 +21,7 @@ from .features import LibraryFeatures
 from .geometry import polyline_project, segment_distance, wrap
 from .problem import RIM_XY, Problem
 from .state import PlayerState
+from .timing import element_span, problem_pace
 from .violations import Tolerances, Violation
 from .weights import Weights
 
@@ -290,6 +291,10 @@ class PassFactor:
             "passer heading vs direction to the receiver"))
         blame = [(L.passer, 0, kp + 1, 0.5 * e_s), (L.receiver, 0, kr + 1, 0.5 * e_s),
                  (L.passer, kp, kp + 1, e_d + 0.3 * e_s), (L.receiver, kr, kr + 1, 0.3 * e_s)]
+        if kp > 0:
+            # the heading a pass clip starts with is the clip before's (often a catch, which
+            # can only turn the passer toward the next receiver if it is re-drawn)
+            blame.append((L.passer, kp - 1, kp, 0.5 * e_d))
         return Term(e_s + e_d, blame, rep.count, rep.table)
 
 
@@ -411,10 +416,25 @@ class DefenderFactor:
         return Term(energy, blame, rep.count, rep.table)
 
 
+def _sampled(body: np.ndarray, m: int, step: int) -> np.ndarray:
+    """Rows 0, step, 2 step... of a player's placed proxy, ``m`` of them, the last frame
+    held after the player's end (as ``Instance.pose_at``)."""
+    z = body[::step]
+    if z.shape[0] < m:
+        z = np.concatenate([z, np.repeat(body[-1:], m - z.shape[0], axis=0)])
+    return z
+
+
 @dataclass
 class CollisionFactor:
-    """g_collision: binary per pair (thesis), plus a small count so the sampler feels it;
-    contact meant by a screen (screener and screened defender) is excepted."""
+    """g_collision: binary per pair (thesis), plus a small count so the sampler feels it.
+
+    A sample frame collides when any body proxy point of one player (pelvis, chest, head:
+    ``LibraryFeatures.body``) is closer than its radius to any point of the other (pelvises
+    ``Tolerances.collision``, the rest ``Tolerances.collision_body``), sampled every
+    ``collision_step`` frames. The proxies are placed like the root path
+    (``Instance.body``, once per instance), so this is one broadcast distance. Contact
+    meant by a screen (screener and screened defender) is excepted."""
 
     a: int
     b: int
@@ -428,12 +448,34 @@ class CollisionFactor:
     def evaluate(self, ctx, players, report=False) -> Term:
         sa, sb = players[self.a], players[self.b]
         tol = ctx.tol
-        n = max(sa.inst.num_frames, sb.inst.num_frames)
-        frames = np.arange(0, n, tol.collision_step)
-        pa = sa.inst.pose_at(frames)[:, :2]
-        pb = sb.inst.pose_at(frames)[:, :2]
-        d = np.hypot(pa[:, 0] - pb[:, 0], pa[:, 1] - pb[:, 1])
-        hit = d < tol.collision
+        step = tol.collision_step
+        m = -(-max(sa.inst.num_frames, sb.inst.num_frames) // step)
+        if m == 0:
+            return Term(0.0)
+        if tol.collision_body > 0:
+            za = _sampled(sa.inst.body(ctx.features), m, step)   # (m, P) x + iy
+            zb = _sampled(sb.inst.body(ctx.features), m, step)
+        else:                                # roots only: the root path as x + iy
+            za = _sampled(sa.inst.path[:, :2].view(np.complex128), m, step)
+            zb = _sampled(sb.inst.path[:, :2].view(np.complex128), m, step)
+        d_root = np.abs(za[:, :1] - zb[:, :1])                  # (m, 1) pelvis to pelvis
+        pelvis = d_root[:, 0] < tol.collision
+        # roots farther apart than both bodies' reach and a radius cannot have touching
+        # proxies: about half the pairs end here, cheaply
+        if tol.collision_body > 0 and d_root.min() < (tol.collision_body
+                                                      + sa.inst.reach(ctx.features)
+                                                      + sb.inst.reach(ctx.features)):
+            dist = np.abs(za[:, :, None] - zb[:, None, :])     # (m, Pa, Pb)
+            close = dist < tol.collision_body
+            if not (pelvis.any() or close.any()):             # the usual case, cheaply
+                return Term(0.0)
+            hit = pelvis | close.reshape(m, -1).any(axis=1)
+        else:
+            dist = d_root[:, :, None]
+            hit = pelvis
+            if not hit.any():
+                return Term(0.0)
+        frames = np.arange(m) * step
         for (_el, who, anchor) in self.windows:
             st = players[who]
             k = int(st.anchor_tok[anchor])
@@ -446,11 +488,7 @@ class CollisionFactor:
         w = ctx.weights
         energy = (1.0 + 0.1 * count) / w.w_collision
         rep = _Reporter(report)
-        first = int(frames[np.argmax(hit)])
-        ida, idb = ctx.problem.players[self.a].id, ctx.problem.players[self.b].id
-        rep.check(True, lambda: Violation(
-            "collision", ida, None, first, float(d[hit].min()), tol.collision, "m",
-            f"{ida} and {idb} overlap for {count * tol.collision_step} frames"))
+        rep.check(True, lambda: self._violation(ctx, frames, hit, dist, count))
         hf = frames[hit]
         blame = []
         for who, st in ((self.a, sa), (self.b, sb)):
@@ -459,11 +497,31 @@ class CollisionFactor:
                 blame.append((who, int(k), int(k) + 1, energy / 2))
         return Term(energy, blame, rep.count, rep.table)
 
+    def _violation(self, ctx, frames, hit, dist, count) -> Violation:
+        """The table row: first colliding frame, and the deepest overlap (the proxy pair
+        that overlaps most, its distance and its radius)."""
+        tol = ctx.tol
+        ida, idb = ctx.problem.players[self.a].id, ctx.problem.players[self.b].id
+        radius = np.full(dist.shape[1:], tol.collision_body)
+        radius[0, 0] = tol.collision
+        gap = (dist - radius).reshape(dist.shape[0], -1).min(axis=1)
+        first = int(frames[np.argmax(hit)])
+        worst = int(np.flatnonzero(hit)[np.argmin(gap[hit])])
+        i, j = np.unravel_index(int(np.argmin(dist[worst] - radius)), radius.shape)
+        names = ctx.features.body_names
+        return Violation(
+            "collision", ida, None, first, float(dist[worst, i, j]), float(radius[i, j]), "m",
+            f"{ida} and {idb} overlap for {count * tol.collision_step} frames (deepest at "
+            f"frame {int(frames[worst])}: {ida} {names[i]} - {idb} {names[j]})")
+
 
 @dataclass
 class OrderFactor:
     """Precedence between elements of different players (steps): ``before`` ends before
-    ``after`` starts, within a tolerance."""
+    ``after`` starts, within a tolerance. Moves are timed by their arrival at their end
+    point (:mod:`.timing`); the energy uses the *expected* arrival, so a move that stops
+    short to be on time counts as late and the blame reaches the partner whose event set
+    the deadline; the violation is measured on the plan (the measured arrival)."""
 
     before: int
     after: int
@@ -474,51 +532,26 @@ class OrderFactor:
         self.players = tuple(sorted({p for el in (self.before, self.after)
                                      for p, _ in self.owners[el]}))
 
-    def _span(self, ctx, players, el) -> tuple[int, int] | None:
-        lo, hi = None, None
-        for p, where in self.owners[el]:
-            st = players[p]
-            if where < 0:
-                k = int(st.anchor_tok[-1 - where])
-                if k < 0:
-                    return None
-                a = b = int(st.inst.event_frame[k])
-            else:
-                # a move is timed by where it ends: players may wait before they set off;
-                # in a segment of several moves, when the root passes closest to its end
-                if not st.anchors_ok(min(where + 1, st.anchor_tok.shape[0])):
-                    return None
-                # (arrival: the first frame within 0.25 m of the closest approach to the
-                # element's end; a receiver may then wait there for the ball)
-                a, b = st.segment_frames(where)
-                end_pt = ctx.problem.element_end.get(el)
-                if end_pt is not None:
-                    frames = np.arange(a, b + 1, 2)
-                    pos = st.inst.pose_at(frames)[:, :2]
-                    gap = np.hypot(pos[:, 0] - end_pt[0], pos[:, 1] - end_pt[1])
-                    b = int(frames[np.argmax(gap <= gap.min() + 0.25)])
-                a = b
-            lo = a if lo is None else min(lo, a)
-            hi = b if hi is None else max(hi, b)
-        return None if lo is None else (lo, hi)
-
     def evaluate(self, ctx, players, report=False) -> Term:
-        sa = self._span(ctx, players, self.before)
-        sb = self._span(ctx, players, self.after)
+        pace = problem_pace(ctx.problem, ctx.features)
+        fps = ctx.features.fps
+        sa = element_span(ctx.problem, players, self.before, pace, fps)
+        sb = element_span(ctx.problem, players, self.after, pace, fps)
         if sa is None or sb is None:
             return Term(0.0)
         w, tol, rep = ctx.weights, ctx.tol, _Reporter(report)
-        err = float(max(0, sa[1] - sb[0]))
-        energy = rule(err, w.c_order, tol.order_frames, w.barrier)
+        err = float(max(0, sa.hi - sb.lo))
+        expected = max(err, sa.hi_e - sb.lo_e)
+        energy = rule(expected, w.c_order, tol.order_frames, w.barrier)
         rep.check(err > tol.order_frames, lambda: Violation(
             "order", ",".join(ctx.problem.players[p].id for p in self.players), self.after,
-            sb[0], err, tol.order_frames, "frames",
+            sb.lo, err, tol.order_frames, "frames",
             f"element {self.before} should end before element {self.after} starts"))
         blame = []
         if energy > 0:
             # the clips that decide when the two elements happen: each owner's clips up to
             # the element's moment (a passer who should wait, a runner who should hurry)
-            for el, t in ((self.before, sa[1]), (self.after, sb[0])):
+            for el, t in ((self.before, sa.hi), (self.after, sb.lo)):
                 for p, _where in self.owners[el]:
                     st = players[p]
                     k = int(np.searchsorted(st.inst.start, t, side="right"))

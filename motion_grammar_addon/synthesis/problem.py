@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import SynthesisError
+from .timing import order_links
 
 RIM_XY = np.array([0.0, 0.0])
 
@@ -48,6 +49,7 @@ class Segment:
     stay: np.ndarray               # (2,) where the player is at the segment start (diagram)
     elements: list[int] = field(default_factory=list)
     cum: np.ndarray | None = None  # arc length at each polyline vertex
+    element_arc: dict = field(default_factory=dict)   # element -> arc length of its end
 
     @property
     def end_point(self) -> np.ndarray:
@@ -101,6 +103,9 @@ class Problem:
     element_end: dict = field(default_factory=dict)   # path element -> its last point
     fps: float = 30.0
     gaits: dict = field(default_factory=dict)    # move element -> walk | run (a script's verb)
+    # player -> its side of the precedence links with other players (timing.order_links)
+    order_links: dict = field(default_factory=dict)
+    pace: float | None = None    # m/s a player who stops short still needs (timing.py)
 
     def player_index(self, pid: str) -> int:
         for p in self.players:
@@ -175,13 +180,17 @@ def compile_problem(diagram, analysis, grammar) -> Problem:
             nonlocal pending, pending_elems, seg_stay
             path = None
             cum = None
+            arcs: dict[int, float] = {}
             if pending:
                 pts = [pending[0][0]]
+                last_vertex = []
                 for part in pending:
                     pts.extend(part[1:] if np.allclose(part[0], pts[-1]) else part)
+                    last_vertex.append(len(pts) - 1)
                 path, cum = _polyline(pts)
+                arcs = {el: float(cum[v]) for el, v in zip(pending_elems, last_vertex)}
             seg = Segment(index=len(segments), path=path, stay=seg_stay.copy(),
-                          elements=list(pending_elems), cum=cum)
+                          elements=list(pending_elems), cum=cum, element_arc=arcs)
             segments.append(seg)
             for el in pending_elems:
                 element_owner.setdefault(el, []).append((i, seg.index))
@@ -214,12 +223,14 @@ def compile_problem(diagram, analysis, grammar) -> Problem:
         heading = _default_facing(diagram, p)
         if p.facing is None and p.team == "offense":
             # no facing drawn: face where the play first takes the player (along its first
-            # path, or at the first receiver) rather than blindly at the rim
+            # path, at the first receiver, or at the passer of a first catch) rather than
+            # blindly at the rim
             first = segments[0] if segments else None
             if first is not None and first.path is not None and first.cum[-1] > 0.3:
                 d = first.path[min(1, len(first.path) - 1)] - first.path[0]
                 heading = math.atan2(d[1], d[0])
-            elif anchors and anchors[0].kind == "pass":
+            elif anchors and anchors[0].kind in ("pass", "catch"):
+                # at the first receiver, or (a receiver) at the passer: the ball
                 tx, ty = diagram.player(anchors[0].partner).at
                 heading = math.atan2(ty - p.at[1], tx - p.at[0])
         players.append(PlayerSpec(
@@ -244,6 +255,8 @@ def compile_problem(diagram, analysis, grammar) -> Problem:
                 shots.append((a.element, spec.index, k))
     holder = getattr(analysis, "ball_holder", None)
     ends = {e.index: tuple(e.path[-1]) for e in diagram.elements if e.path}
-    return Problem(name=diagram.name, players=players, passes=passes, screens=screens,
-                   shots=shots, precedence=precedence, element_owner=element_owner,
-                   ball_holder=holder, diagram_json=diagram.to_json(), element_end=ends)
+    problem = Problem(name=diagram.name, players=players, passes=passes, screens=screens,
+                      shots=shots, precedence=precedence, element_owner=element_owner,
+                      ball_holder=holder, diagram_json=diagram.to_json(), element_end=ends)
+    problem.order_links = order_links(problem)
+    return problem

@@ -21,6 +21,7 @@ import numpy as np
 
 from .geometry import polyline_point, polyline_project, wrap
 from .problem import RIM_XY
+from .timing import ARRIVAL_SLACK, SHORTFALL_SLACK, order_window, problem_pace
 
 UNIFORM_SHARE = 0.3     # Q_I mixture weight of the uniform clip choice
 GUIDE_TEMPERATURE = 1.0
@@ -91,16 +92,55 @@ def guided_costs(ctx, players, i: int, k: int, terminal: str, place: np.ndarray,
     seg = spec.segments[min(j, len(spec.segments) - 1)]
     timing = 0.0
     if j < len(spec.anchors) and st.n:
-        window = _timing_window(ctx, players, spec, spec.anchors[j])
-        if window is not None:
-            if is_anchor:
-                timing = _timing_cost(window, frame + table.event)
-            else:
-                tok = int(st.anchor_tok[j])
-                base = float(st.inst.event_frame[tok]) - float(feats.length[st.clips[k]])
-                timing = _timing_cost(window, base + table.length)
+        anchor = spec.anchors[j]
+        windows = (_timing_window(ctx, players, spec, anchor),
+                   order_window(ctx, players, i, anchor.element))
+        tok = int(st.anchor_tok[j])
+        if is_anchor:
+            predicted = frame + table.event
+        elif tok >= 0:
+            # the anchor's event moves with this clip's length (the clips between stay)
+            predicted = (float(st.inst.event_frame[tok]) - float(feats.length[st.clips[k]])
+                         + table.length)
+        else:
+            windows = ()
+        for window in windows:
+            timing = timing + _timing_cost(window, predicted)
+    if not is_anchor and seg.path is not None:
+        timing = timing + _arrival_cost(ctx, players, i, seg, place, frame, table, end)
     return _spatial_costs(ctx, players, i, k, terminal, place, frame, table, spec, st, end,
                           j, is_anchor, seg) + timing
+
+
+def _arrival_cost(ctx, players, i: int, seg, place: np.ndarray, frame: int, table,
+                  end: np.ndarray) -> np.ndarray | float:
+    """Pace on a drawn path whose moves the step order times: each candidate's predicted
+    arrival at the move's end (after the clip, the rest of the path at the library's
+    running pace, as :mod:`.timing` expects it) against the frames the other players'
+    elements leave. Late favours faster clips, early slower ones."""
+    problem = ctx.problem
+    if not problem.order_links.get(i):
+        return 0.0
+    cost = 0.0
+    s0 = None
+    s_end = None
+    pace = problem_pace(problem, ctx.features)
+    fps = ctx.features.fps
+    for el in seg.elements:
+        s_el = seg.element_arc.get(el)
+        if s_el is None:
+            continue
+        window = order_window(ctx, players, i, el)
+        if window is None:
+            continue
+        if s0 is None:
+            _, s = polyline_project(np.vstack([place[None, :2], end[:, :2]]), seg.path, seg.cum)
+            s0, s_end = float(s[0]), s[1:]
+        if s0 >= s_el - ARRIVAL_SLACK:
+            continue                       # already there: earlier clips decided the arrival
+        short = np.maximum(s_el - s_end - SHORTFALL_SLACK, 0.0)
+        cost = cost + _timing_cost(window, frame + table.length + short / pace * fps)
+    return cost
 
 
 def _spatial_costs(ctx, players, i, k, terminal, place, frame, table, spec, st, end, j,

@@ -26,8 +26,9 @@ from .mcmc import Chain, SceneEval, fill_clips, list_terminals
 from .plan import build_plan, init_structures, read_plan
 from .plausibility import Context, build_factors
 from .problem import Problem, compile_problem
-from .state import make_player_state
+from .state import make_player_state, map_anchors
 from .tempering import run_tempering
+from .timing import locomotion_pace
 from .violations import Tolerances
 from .weights import Weights
 
@@ -79,11 +80,16 @@ def _resolve(diagram, library, grammar):
 
 
 def _bootstrap_player(ctx, grammar, players, i, rng):
+    """A bootstrapped string (g_user = 0) with guided clips. Strings with an interaction the
+    diagram does not ask for (a screen as the move after a pass, an extra pass) are only
+    a fallback: list jumps never delete such tokens, so a start with one keeps the
+    extra-action violation until some Q_S happens to regrow exactly that subtree."""
     from ..grammar.bootstrap import bootstrap
     from ..grammar.pattern import g_user
     spec = ctx.problem.players[i]
     pattern = spec.pattern if spec.pattern is not None else ""
     last = None
+    fallback = None
     for _ in range(20):
         tree = bootstrap(grammar, spec.start_symbol, pattern, rng)
         tokens = tuple(tree.leaves())
@@ -91,11 +97,18 @@ def _bootstrap_player(ctx, grammar, players, i, rng):
         if missing:
             last = missing
             continue
-        g = g_user(spec.pattern, tokens) if spec.pattern is not None else 0
-        return fill_clips(ctx, players, i, tree, tokens, [-1] * len(tokens), g, rng)
-    raise SynthesisError(f"no action string for {spec.id} avoids terminals without clips "
-                         f"({', '.join(sorted(set(last or [])))})", where=f"player {spec.id}",
-                         hint="add clips of those terminals to the library")
+        if map_anchors(spec, tokens)[1].size:
+            fallback = fallback or (tree, tokens)
+            continue
+        fallback = (tree, tokens)
+        break
+    if fallback is None:
+        raise SynthesisError(f"no action string for {spec.id} avoids terminals without clips "
+                             f"({', '.join(sorted(set(last or [])))})", where=f"player {spec.id}",
+                             hint="add clips of those terminals to the library")
+    tree, tokens = fallback
+    g = g_user(spec.pattern, tokens) if spec.pattern is not None else 0
+    return fill_clips(ctx, players, i, tree, tokens, [-1] * len(tokens), g, rng)
 
 
 RUN_PATH_LENGTH = 3.0   # m: drawn paths at least this long start as runs
@@ -125,7 +138,8 @@ def _repeat_token(ctx, grammar, players: list, i: int, k: int, rng):
 
 def grow_paths(ctx, grammar, chain_rep: frozenset, players: list, i: int, rng):
     """Greedy start for long drawn paths: duplicate a locomotion token of each path segment
-    until its clips cover the path length (bootstrap strings are the shortest valid ones)."""
+    (the one covering the most ground, :func:`_ground_token`) until its clips cover the path
+    length (bootstrap strings are the shortest valid ones)."""
     feats = ctx.features
     spec = ctx.problem.players[i]
     st = players[i]
@@ -162,10 +176,21 @@ def grow_paths(ctx, grammar, chain_rep: frozenset, players: list, i: int, rng):
             covered = float(np.hypot(*feats.advance[st.clips[lo:hi], :2].T).sum())
             if not loco or covered >= seg.cum[-1] - 0.4:
                 break
-            st = _repeat_token(ctx, grammar, players, i, loco[-1], rng)
+            st = _repeat_token(ctx, grammar, players, i, _ground_token(feats, st.tokens, loco),
+                               rng)
             if st is None:
                 break
     return players[i]
+
+
+def _ground_token(feats, tokens: tuple[str, ...], loco: list[int]) -> int:
+    """Which of the list tokens ``loco`` to repeat to cover a drawn path: the one whose
+    terminal covers the most ground per clip (the library's median step), the last of
+    equals. Repeating whatever list token comes last would grow a defender's path
+    (``guard* (walk|run)* guard*``) out of slow guard shuffles, a start far from any
+    scene that reaches the path's end in time."""
+    steps = {t: float(np.median(feats.table(t).step)) for t in {tokens[k] for k in loco}}
+    return max(reversed(loco), key=lambda k: steps[tokens[k]])
 
 
 def _placeholder(ctx, i):
@@ -255,6 +280,7 @@ def synthesize(diagram, library, grammar="basketball", *, seed: int = 0,
     feats = library_features(library)
     problem = compile_problem(diagram, analysis, grammar)
     problem.fps = feats.fps
+    problem.pace = locomotion_pace(feats)
     for spec in problem.players:
         if spec.pattern is not None:
             need = [sorted(e.symbols) for e in spec.pattern.elements

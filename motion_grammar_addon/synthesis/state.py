@@ -3,7 +3,7 @@ their instantiation, plus the mapping of the diagram's anchors onto the string's
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -24,6 +24,10 @@ class PlayerState:
     extra: np.ndarray            # token indices of interaction tokens no anchor asked for
     g_user: int
     steer: object = None         # steering.SteerPlan for this structure
+    # derived values filled on first use (when its diagram elements happen, timing.py; the
+    # first missing anchor): a state is never changed, so a jump that leaves a player alone
+    # reuses them
+    memo: dict = field(default_factory=dict, repr=False, compare=False)
 
     @property
     def n(self) -> int:
@@ -45,8 +49,13 @@ class PlayerState:
         return a, max(a, b)
 
     def anchors_ok(self, upto: int | None = None) -> bool:
-        tok = self.anchor_tok if upto is None else self.anchor_tok[:upto]
-        return bool(np.all(tok >= 0))
+        """Whether the first ``upto`` anchors (all by default) have tokens."""
+        na = int(self.anchor_tok.shape[0])
+        missing = self.memo.get("first_missing")
+        if missing is None:
+            gaps = np.flatnonzero(self.anchor_tok < 0)
+            missing = self.memo["first_missing"] = int(gaps[0]) if gaps.size else na
+        return missing >= (na if upto is None else min(upto, na))
 
 
 def map_anchors(spec: PlayerSpec, tokens: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray]:

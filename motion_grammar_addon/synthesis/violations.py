@@ -29,9 +29,19 @@ class Tolerances:
     screen_contact: float = 1.6      # m: screener to screened defender at contact
     guard_min: float = 0.3           # m: guard clip midpoint distance to the opponent, low
     guard_max: float = 3.0           # m: and high (grammar says 0.5-2 m; slack 0.2/1.0)
-    collision: float = 0.45          # m: two roots closer than this collide
+    # Collision (g_collision) tests a body proxy per player: the floor-plane positions of
+    # the pelvis (the root), chest and head (synthesis.features.BODY_JOINTS).
+    collision: float = 0.45          # m: two pelvises (roots) closer than this collide: hip
+    #                                  breadth is ~0.36 m, so hips side by side overlap
+    collision_body: float = 0.30     # m: any other pair of proxy points (chest, head, pelvis
+    #   vs chest...) closer than this collides. A torso is ~0.25 m deep and ~0.40 m wide at
+    #   the shoulders, so two torso centrelines 0.30 m apart overlap unless the players stand
+    #   exactly chest to chest; two real bodies never came closer than 0.32 m in the SNU
+    #   two-person takes (block vs shot; guard vs dribble 0.39 m) except when pushing into a
+    #   screen (0.17-0.26 m, contact meant). 0 turns the body test off (roots only).
     collision_step: int = 2          # frames between collision samples
-    contact_window: int = 30         # frames around screen/block events where contact is meant
+    contact_window: int = 30         # frames around a screen (screener and the screened
+    #                                  defender's push) where contact is meant
     order_frames: int = 15           # frames a step/precedence link may run backward
 
     def to_dict(self) -> dict:
