@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import logging
 import math
+import re
 import time
 from dataclasses import dataclass, field
 from typing import Callable, Iterable, Mapping
@@ -33,6 +34,68 @@ log = logging.getLogger(__name__)
 WORD_WEIGHT = 1.0
 LOCAL_WEIGHT = 1.0
 GLOBAL_WEIGHT = 1.0
+# How the diagram checks name an element: "element 2 (shoot Jerry)", "element 0 (pass A1->A2)".
+ELEMENT_REF = re.compile(r"element (\d+)(?: \([^()]*\))?")
+PLAY_HINT = ("each problem names the sentence and the word it comes from: reword those "
+             "sentences so that one player has the ball at a time (who passes to whom, who "
+             "shoots last)")
+
+
+class ScriptPlayError(TextError):
+    """A script whose play cannot happen (two ball holders, a shot before the catch, ...).
+
+    ``problems`` are the reasons in the script's words (as ``DiagramError.problems``, so the
+    CLI and the Blender side list them); ``script_problems`` are the same as ``Problem``
+    (sentence, word, message) for a panel that groups problems under their sentence."""
+
+    def __init__(self, script_problems: list[Problem], hint: str = PLAY_HINT) -> None:
+        self.script_problems = list(script_problems)
+        self.problems = [str(p) for p in self.script_problems]
+        n = len(self.problems)
+        super().__init__(f"the script describes a play that cannot happen ({n} problem"
+                         f"{'s' if n != 1 else ''})", hint=hint)
+
+
+def in_script_words(message: str, staging: Staging, at: int | None = None) -> str:
+    """A diagram message with every element named by the script words it came from:
+    "element 2 (shoot Jerry) ends the ball" -> "'shoots' (Jerry's shoot, sentence 3) ends
+    the ball"; element ``at`` (where the problem is placed) by its short name ("Jerry's
+    shoot"); elements the staging does not know keep their diagram name."""
+    def name(match: re.Match) -> str:
+        index = int(match.group(1))
+        return staging.describe_element(index, short=index == at) or match.group(0)
+    return ELEMENT_REF.sub(name, message)
+
+
+def play_problems(messages: Iterable[str], staging: Staging) -> list[Problem]:
+    """Diagram problems as script problems: each at the sentence and word of the first
+    element it names (sentence 1 when it names none)."""
+    out = []
+    for message in messages:
+        at = next((int(m.group(1)) for m in ELEMENT_REF.finditer(message)
+                   if staging.element_source(int(m.group(1))) is not None), None)
+        first = staging.element_source(at) if at is not None else None
+        out.append(Problem(first["sentence"] if first else 0, first["word"] if first else "",
+                           in_script_words(message, staging, at)))
+    return out
+
+
+def violation_problems(plan: dict, staging: Staging) -> list[Problem]:
+    """Where an infeasible scene breaks a rule, at the sentence and word of the element
+    (one problem per rule and element)."""
+    out, seen = [], set()
+    for v in plan.get("violations") or []:
+        element = v.get("element")
+        step = staging.element_source(element) if element is not None else None
+        if step is None or (v.get("rule"), element) in seen:
+            continue
+        seen.add((v.get("rule"), element))
+        detail = f"; {v['detail']}" if v.get("detail") else ""
+        out.append(Problem(step["sentence"], step["word"],
+                           f"the scene breaks '{v.get('rule')}' for {step['character']}'s "
+                           f"{step['verb']} ({float(v.get('value', 0)):.2f} {v.get('unit', '')}"
+                           f", tolerance {float(v.get('tolerance', 0)):.2f}){detail}"))
+    return out
 
 
 @dataclass
@@ -101,17 +164,18 @@ def animate_script(text: str, library, *, grammar="basketball",
 
     def run(current_labels, limit, init_plan=None):
         staging = stage_script(parsed, mapper, scene, current_labels, name=name)
-        result = synthesize(staging.diagram, library, grammar, seed=seed, time_limit=limit,
-                            chains=2, init=init_plan, progress=progress, cancel=cancel,
-                            extra_factors=word_factors(staging, grammar), gaits=staging.gaits)
+        try:
+            result = synthesize(staging.diagram, library, grammar, seed=seed,
+                                time_limit=limit, chains=2, init=init_plan,
+                                progress=progress, cancel=cancel,
+                                extra_factors=word_factors(staging, grammar),
+                                gaits=staging.gaits)
+        except DiagramError as exc:
+            raise ScriptPlayError(play_problems(exc.problems or [exc.message], staging)) \
+                from exc
         return staging, result
 
-    try:
-        staging, result = run(labels, time_limit * first_share, init)
-    except DiagramError as exc:
-        raise TextError("the script describes a play that cannot happen: "
-                        + "; ".join(exc.problems or [exc.message]),
-                        hint="check who has the ball and who passes to whom") from exc
+    staging, result = run(labels, time_limit * first_share, init)
     best = (staging, result, labels)
     current = best
     stats = {"proposed": 0, "accepted": 0}
@@ -132,7 +196,7 @@ def animate_script(text: str, library, *, grammar="basketball",
         stats["proposed"] += 1
         try:
             staging2, result2 = run(proposal, remaining / (jumps - stats["proposed"] + 1))
-        except (DiagramError, SynthesisError) as exc:
+        except (TextError, SynthesisError) as exc:
             log.info("relabelling %s as %s gives no play: %s", key, allowed[pick], exc)
             continue
         # q(old | new) / q(new | old) = P(old label) / P(new label) under the same posterior
@@ -146,15 +210,17 @@ def animate_script(text: str, library, *, grammar="basketball",
                     and _energy(result2, staging2) < _energy(best[1], best[0])):
                 best = current
     staging, result, _ = best
+    scene_problems = [] if result.feasible else violation_problems(result.plan, staging)
     plan = dict(result.plan)
     plan["text"] = {"script": text, "sentences": parsed.sentences,
                     "chains": parsed.to_json()["characters"], "choices": staging.choices,
                     "places": staging.places, "domain": staging.domain,
                     "f_word": round(staging.f_word_energy, 6),
                     **scene_factors(result.plan, staging).to_json(),
-                    "problems": [p.to_json() for p in
-                                 parsed.problems + clip_problems + staging.problems]}
+                    "problems": [p.to_json() for p in parsed.problems + clip_problems
+                                 + staging.problems + scene_problems]}
     return ScriptResult(plan=plan, parsed=parsed, staging=staging,
-                        problems=parsed.problems + clip_problems + staging.problems,
+                        problems=parsed.problems + clip_problems + staging.problems
+                        + scene_problems,
                         feasible=result.feasible, seconds=time.perf_counter() - started,
                         energy=_energy(result, staging), relabels=stats)

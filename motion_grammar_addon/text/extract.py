@@ -1,11 +1,17 @@
 """Dependency parse -> per-character action chains (thesis 5.2-5.3).
 
 spaCy gives tokens, lemmas, POS and dependencies; this module reads who does what to whom and
-where: subjects (``nsubj``, inherited along ``conj``/``xcomp``, ``who`` of a relative clause),
-objects (``dobj``/``dative``; the receiver of a transferred ball), prepositional targets
-(``prep`` + ``pobj``) and temporal words. Parser mistakes are survived and reported: a verb
-tagged as a noun inside a verb chain is read as a verb, a pronoun with no antecedent or a
+where: subjects (``nsubj``, inherited along ``conj``/``xcomp``, ``who`` of a relative clause,
+the ``by`` agent of a passive verb), objects (``dobj``/``dative``; the receiver of a
+transferred ball; the subject of a passive verb), prepositional targets (``prep`` + ``pobj``)
+and temporal words. Parser mistakes are survived and reported: a verb tagged as a noun inside
+a verb chain is read as a verb, a name the parser hung on a verb as a modifier ("Tom
+dribbles ... while ...": Tom a compound) is its subject, a pronoun with no antecedent or a
 sentence without a verb becomes a ``Problem`` and the rest still animates.
+
+A pass gives its receiver a catch; a verb that restates it ("Jerry catches it", "gets the
+ball", "receives the pass") is merged into that catch, and one that names the passer
+("catches the pass from Tom") implies the pass (``_merge_receptions``).
 """
 
 from __future__ import annotations
@@ -30,6 +36,11 @@ waiter waitress customer driver officer teacher student doctor nurse actor hero 
 thief cop soldier dancer runner walker king queen robot
 """.split())
 SUBJECT_PRONOUNS = {"he", "she", "i", "you", "we"}
+PRONOUN_GENDER = {"he": "m", "him": "m", "his": "m", "she": "f", "her": "f", "hers": "f"}
+NOUN_GENDER = {"man": "m", "boy": "m", "king": "m", "waiter": "m", "woman": "f", "girl": "f",
+               "queen": "f", "waitress": "f"}
+# Directions the small parser tags as verbs ("fakes left": the verb "leave").
+DIRECTION_WORDS = frozenset({"left", "right"})
 OBJECT_PRONOUNS = {"him", "her", "me", "us"}
 GROUP_PRONOUNS = {"they", "them"}
 THING_PRONOUNS = {"it", "this", "that"}
@@ -52,6 +63,7 @@ MOTION_VERBS = frozenset("""
 shoot pass dribble run walk jog sprint screen block guard mark push shove feint fake pivot cut
 drive catch receive throw toss dunk score jump turn spin stop move step hold stand wait lay
 carry pick put kick punch hit chase follow bump touch defend rebound post set dash hop skip
+fall
 """.split())
 TEMPORAL_WORDS = frozenset({"then", "while", "after", "before", "meanwhile", "when", "as",
                             "afterwards", "finally", "first", "next", "later", "until",
@@ -65,6 +77,22 @@ ACTION_NOUNS = {"screen": "screen", "shot": "shoot", "jumper": "shoot", "layup":
                 "cut": "cut", "dribble": "dribble", "step": "step", "turn": "turn",
                 "walk": "walk", "run": "run", "jump": "jump", "block": "block"}
 NOT_CHARACTER_NOUNS = frozenset({"ball", "basket", "rim", "hoop", "court", "line", "corner"})
+# Verbs that can say the ball is received ("catches it", "gets the ball", "receives the pass").
+RECEIVE_VERBS = frozenset({"catch", "receive", "get", "take", "grab", "collect", "gather",
+                           "secure", "snag", "accept", "haul", "corral", "pull", "pick",
+                           "rebound"})
+# ... and those that say it with no object ("catches and shoots").
+RECEIVE_ALONE = frozenset({"catch", "receive", "rebound"})
+# Objects that are the ball or the pass itself.
+BALL_NOUNS = frozenset({"ball", "pass", "lob", "feed", "rock", "outlet", "handoff", "hand-off",
+                        "dish", "kickout", "entry", "inbound", "inbounds", "toss", "throw",
+                        "bounce", "alley-oop", "oop", "rebound"})
+# Verbs that end the ball's trip (nobody catches a shot).
+SHOT_VERBS = frozenset({"shoot", "score", "dunk", "lay", "layup", "finish", "hook", "tip"})
+# Dependencies under which the small parser hangs a subject on its verb by mistake
+# ("Tom dribbles toward the basket while ...": "Tom" a compound of "dribbles").
+STRAY_SUBJECT_DEPS = frozenset({"compound", "npadvmod", "nmod", "dep", "amod", "appos",
+                                "poss", "nummod"})
 
 
 @dataclass
@@ -82,9 +110,14 @@ class _State:
     last_group: tuple[str, ...] = ()                      # the last plural subject
     objects: list[str] = field(default_factory=list)
     problems: list[Problem] = field(default_factory=list)
+    handed: set[str] = field(default_factory=set)         # things handed over so far
+    gender: dict[str, str] = field(default_factory=dict)  # "m"/"f" once a noun or pronoun says
+    said: dict[tuple[int, str], str] = field(default_factory=dict)  # (sentence, gender) -> name
 
     def mention(self, name: str) -> None:
         self.characters.setdefault(name, ScriptCharacter(name))
+        if name in NOUN_GENDER:
+            self.gender.setdefault(name, NOUN_GENDER[name])
         if name in self.recent:
             self.recent.remove(name)
         self.recent.append(name)
@@ -108,6 +141,10 @@ def extract_script(text: str, nlp: Any | None = None,
     characters = [state.characters[n] for n in state.characters]
     for character in characters:
         character.actions.sort(key=lambda a: (a.sentence, a.order))
+    _merge_receptions(state)
+    characters = [state.characters[n] for n in state.characters]
+    for character in characters:
+        character.actions.sort(key=lambda a: (a.sentence, a.order))
     return ParsedScript(sentences=sentences, characters=characters,
                         problems=state.problems, objects=list(dict.fromkeys(state.objects)))
 
@@ -115,8 +152,10 @@ def extract_script(text: str, nlp: Any | None = None,
 # --------------------------------------------------------------------------- sentences
 def _read_sentence(sent: Any, s_index: int, state: _State, known: set[str]) -> None:
     repaired = {t.i for t in sent if _is_verbish_noun(t, known)}
-    verbs = [t for t in sent if t.i in repaired or _is_verb(t)]
-    verbs = [v for v in verbs if not _is_light_verb(v)]
+    # a player id is never a verb, though the small model may tag one so ("D3 guards A3")
+    verbs = [t for t in sent if t.i in repaired or (_is_verb(t) and not (
+        PLAYER_ID.match(t.text) or t.text in known))]
+    verbs = [v for v in verbs if not _is_light_verb(v) and not _is_direction(v, repaired)]
     for t in sent:
         if t.i in repaired:
             state.problems.append(Problem(s_index, t.text,
@@ -142,33 +181,67 @@ def _read_sentence(sent: Any, s_index: int, state: _State, known: set[str]) -> N
             state.problems.append(Problem(s_index, verb.text,
                                           "no character does this; name who does it"))
             continue
-        subjects[verb.i] = subject
+        subjects[verb.i] = _shared_subject(verb, subject, state, s_index, known)
         members = subject.members if subject.is_group else (subject.name,)
         if subject.is_group:
             state.last_group = tuple(members)
         for name in members:
             state.mention(name)
-        obj, targets, temporal = _object_and_targets(verb, sent, state, s_index, known,
-                                                     exclude=set(members),
-                                                     action_ids=action_ids,
-                                                     repaired=verb.i in repaired)
+        roles = _object_and_targets(verb, sent, state, s_index, known, exclude=set(members),
+                                    action_ids=action_ids, repaired=verb.i in repaired)
+        obj, targets = roles.obj, roles.targets
         particle = next((c.lemma_.lower() for c in verb.children if c.dep_ == "prt"), None)
-        temporal = _temporal_of(verb, action_ids) + temporal
+        temporal = _temporal_of(verb, action_ids) + roles.temporal
         lemma = _action_lemma(verb)
+        receives = _is_reception(verb, obj, targets, state, verb.i in repaired)
         for name in members:
             state.characters[name].actions.append(ScriptAction(
                 verb=lemma, sentence=s_index, token=verb.i, object=obj, targets=list(targets),
-                particle=particle, temporal=list(temporal), order=order[verb.i]))
+                particle=particle, temporal=list(temporal), order=order[verb.i],
+                word=verb.text, receives=receives and not subject.is_group))
+        if roles.thing and lemma in TRANSFER_VERBS:
+            state.handed.add(roles.thing)
         if obj is not None and obj not in members:
             state.mention(obj)
-            passive = PASSIVE_COUNTERPART.get(lemma) or (
-                _participle(lemma) if lemma in CONTACT_VERBS else None)
+            passive = _passive_side(lemma, roles.receives_thing)
             if passive:
                 state.characters[obj].actions.append(ScriptAction(
                     verb=passive, sentence=s_index, token=verb.i, object=members[0],
                     targets=[t for t in targets if not t.is_character], passive=True,
-                    temporal=[("with", lemma)], order=order[verb.i] + 0.01))
+                    temporal=[("with", lemma)], order=order[verb.i] + 0.01, word=verb.text))
         state.last_subjects.append(members[-1])
+
+
+def _passive_side(lemma: str, receives_thing: bool) -> str | None:
+    """The object's side of an interaction: the receiver of a handed thing catches it ("kicks
+    the ball to Alice": Alice catches, she is not kicked); a screen is pushed against; the
+    direct object of a contact verb undergoes it ("punches Bob": Bob is punched)."""
+    if receives_thing and lemma in TRANSFER_VERBS:
+        return "catch"
+    if lemma in PASSIVE_COUNTERPART:
+        return PASSIVE_COUNTERPART[lemma]
+    return _participle(lemma) if lemma in CONTACT_VERBS else None
+
+
+def _is_reception(verb: Any, obj: str | None, targets: list[Target], state: _State,
+                  repaired: bool) -> bool:
+    """Whether a verb says its subject receives the ball: "catches it", "receives the pass",
+    "gets the ball (from Tom)", "catches and shoots". Not "gets open", "takes a shot" or
+    "takes the ball to the rim" (a move), nor a verb with a character as its object."""
+    lemma = _lemma(verb)
+    if lemma not in RECEIVE_VERBS or obj is not None or _action_lemma(verb) != lemma:
+        return False
+    things = [c for c in verb.children if c.dep_ in {"dobj", "obj"}]
+    if repaired and not things and verb.i + 1 < verb.sent.end:
+        things = [verb.nbor(1)] if verb.nbor(1).pos_ in {"PRON", "NOUN"} else []
+    if not things:
+        return lemma in RECEIVE_ALONE and not any(t.prep in {"to", "toward", "towards", "into"}
+                                                  for t in targets)
+    if lemma not in RECEIVE_ALONE and any(t.prep in {"to", "toward", "towards", "into"}
+                                          and not t.is_character for t in targets):
+        return False
+    return any(t.lower_ in THING_PRONOUNS or t.lemma_.lower() in BALL_NOUNS | state.handed
+               for t in things)
 
 
 def _participle(lemma: str) -> str:
@@ -177,6 +250,15 @@ def _participle(lemma: str) -> str:
     if lemma.endswith("e"):
         return lemma + "d"
     return lemma + "ed"
+
+
+def _is_direction(token: Any, repaired: set[int]) -> bool:
+    """"fakes left", "cuts right": a direction right after a verb, which the small parser
+    may tag as the verb "leave"."""
+    if token.lower_ not in DIRECTION_WORDS or token.i == token.sent.start:
+        return False
+    prev = token.nbor(-1)
+    return prev.i in repaired or prev.pos_ == "VERB"
 
 
 def _is_verb(token: Any) -> bool:
@@ -238,7 +320,7 @@ def _clause_governor(token: Any, action_ids: set[int]) -> tuple[str | None, Any 
     """For an action inside "after/before/while ..." return that word and the action it
     modifies ("After A3 screens D2, A2 runs": ("after", runs))."""
     node = token
-    while node.head is not node:
+    while node.head.i != node.i:       # spaCy makes a new Token per access: compare .i
         head = node.head
         word = head.lemma_.lower()
         if word in {"after", "before", "while", "until", "once", "when", "as"} and \
@@ -249,7 +331,7 @@ def _clause_governor(token: Any, action_ids: set[int]) -> tuple[str | None, Any 
             if child.dep_ == "mark" and child.lemma_.lower() in {"after", "before", "while",
                                                                  "when", "as", "until"}:
                 return child.lemma_.lower(), head if head.i in action_ids else None
-        if node.i in action_ids and node is not token:
+        if node.i in action_ids and node.i != token.i:
             return None, None
         node = head
     return None, None
@@ -284,9 +366,120 @@ def _temporal_of(verb: Any, action_ids: set[int]) -> list[tuple[str, str | None]
     return words
 
 
+# --------------------------------------------------------------------------- receptions
+def _merge_receptions(state: _State) -> None:
+    """One catch per pass. A pass already gives its receiver a catch, so a later "Jerry
+    catches it" (or "gets the ball", "receives it") is that catch, not a second one: it is
+    merged into it (its place words added). When no pass to the receiver is pending, the
+    verb names the passer ("catches the pass from Tom": Tom passes, implied), or completes
+    a pass that named no receiver ("A1 passes. A2 catches it."); otherwise it stays a catch
+    of its own (the receiver starts with the ball)."""
+    receptions = sorted(((a.sentence, a.order, name, a) for name, c in state.characters.items()
+                         for a in c.actions if a.receives and not a.passive),
+                        key=lambda r: (r[0], r[1]))
+    for _s, _o, receiver, action in receptions:
+        passer = next((t.name for t in action.targets if t.is_character
+                       and t.prep in {"from", "off"} and t.name != receiver), None)
+        chain = state.characters[receiver].actions
+        pending = _pending_catch(chain, action, passer)
+        if pending is not None:
+            pending.said = action.word
+            pending.targets += [t for t in action.targets if t.name != pending.object
+                                and t not in pending.targets]
+            chain.remove(action)
+            continue
+        if passer is None:
+            open_pass = _open_pass(state, receiver, action)
+            if open_pass is None:
+                continue
+            passer, pass_action = open_pass
+            pass_action.object = receiver
+        else:
+            state.characters.setdefault(passer, ScriptCharacter(passer)).actions.append(
+                ScriptAction(verb="pass", sentence=action.sentence, token=action.token,
+                             object=receiver, order=action.order - 0.01, word=action.word,
+                             implied=True))
+        action.verb, action.object, action.passive = "catch", passer, True
+        action.said, action.particle = action.word, None
+        action.targets = [t for t in action.targets if t.name != passer]
+        action.temporal.append(("with", "pass"))
+
+
+def _releases_ball(action: ScriptAction) -> bool:
+    """An active ball action that separates two receptions of one character: a pass or a
+    shot (the ball has gone), or a catch of its own (a second possession)."""
+    return not action.passive and (action.verb in TRANSFER_VERBS | SHOT_VERBS
+                                   or action.receives)
+
+
+def _pending_catch(chain: list[ScriptAction], reception: ScriptAction,
+                   passer: str | None) -> ScriptAction | None:
+    """The catch a pass gave this character that ``reception`` restates: the nearest one
+    before it with no pass or shot of the character in between, or one later in the same
+    sentence ("catches it after Tom passes it to him")."""
+    k = chain.index(reception)
+    matches = [a for a in chain if a.passive and a.verb == "catch" and a.said is None
+               and (passer is None or a.object == passer)]
+    for action in reversed(chain[:k]):
+        if action in matches:
+            return action
+        if _releases_ball(action):
+            break
+    for action in chain[k + 1:]:
+        if action.sentence != reception.sentence or _releases_ball(action):
+            break
+        if action in matches:
+            return action
+    return None
+
+
+def _open_pass(state: _State, receiver: str, reception: ScriptAction,
+               ) -> tuple[str, ScriptAction] | None:
+    """The pass that named no receiver and is the last ball action before ``reception``
+    ("A1 passes. A2 catches it."), with its passer."""
+    before = sorted(((a.sentence, a.order, name, a) for name, c in state.characters.items()
+                     for a in c.actions if (a.sentence, a.order) < (reception.sentence,
+                                                                     reception.order)
+                     and (_releases_ball(a) or a.passive and a.verb == "catch")),
+                    key=lambda r: (r[0], r[1]))
+    if not before:
+        return None
+    _s, _o, name, last = before[-1]
+    if name != receiver and last.verb in TRANSFER_VERBS and last.object is None \
+            and not last.passive:
+        return name, last
+    return None
+
+
 # --------------------------------------------------------------------------- who and whom
+def _shared_subject(verb: Any, subject: _Mention, state: _State, s_index: int,
+                    known: set[str]) -> _Mention:
+    """The subject a verb passes on to the verbs conjoined with it: its doer, except for a
+    passive verb, whose grammatical subject goes on ("Bob is pushed by Alice and falls":
+    Bob falls)."""
+    if _passive_agent(verb) is None:
+        return subject
+    patient = next((c for c in verb.children if c.dep_ == "nsubjpass"), None)
+    mention = _character_of(patient, state, s_index, known, role="subject") \
+        if patient is not None else None
+    return mention if mention is not None and not mention.is_group else subject
+
+
+def _passive_agent(verb: Any) -> Any | None:
+    """The doer of a passive verb: "A3 is screened by A4" -> A4 (the ``agent`` "by")."""
+    if not any(c.dep_ in {"nsubjpass", "auxpass"} for c in verb.children):
+        return None
+    agent = next((c for c in verb.children if c.dep_ == "agent"), None)
+    return next((c for c in agent.children if c.dep_ == "pobj"), None) if agent else None
+
+
 def _subject_of(verb: Any, state: _State, s_index: int, known: set[str],
                 subjects: dict[int, _Mention]) -> _Mention | None:
+    agent = _passive_agent(verb)
+    if agent is not None:
+        mention = _character_of(agent, state, s_index, known, role="subject")
+        if mention is not None:
+            return mention
     for child in verb.children:
         if child.dep_ in {"nsubj", "nsubjpass", "csubj"}:
             if child.lemma_.lower() in {"who", "that", "which"} and verb.dep_ == "relcl":
@@ -296,20 +489,54 @@ def _subject_of(verb: Any, state: _State, s_index: int, known: set[str],
                 return mention
     if verb.dep_ == "relcl":
         return _character_of(verb.head, state, s_index, known, role="subject")
+    stray = _stray_subject(verb, known)
+    if stray is not None:
+        return stray
     if verb.i > verb.sent.start and verb.dep_ in {"conj", "ccomp", "dep", "advcl"}:
         # "A3 sets a screen on D2 and A2 cuts": the parser hangs A2 on the wrong word.
         prev = verb.nbor(-1)
         if prev.dep_ in {"conj", "compound", "pobj", "dobj"} and _name_of(prev, known):
             return _Mention(_name_of(prev, known))
     if verb.dep_ in {"conj", "xcomp", "advcl", "pcomp", "ccomp", "dep"}:
-        head = verb.head
-        while head.head is not head and head.i not in subjects and not _is_verb(head):
-            head = head.head
+        return _inherited_subject(verb, state, s_index, known, subjects)
+    return None
+
+
+def _inherited_subject(verb: Any, state: _State, s_index: int, known: set[str],
+                       subjects: dict[int, _Mention]) -> _Mention | None:
+    """A conjoined or subordinate verb shares the subject of the verb above it; climbing on
+    past verbs with none ("A3 fakes left and drives": "drives" hangs on "left", which hangs
+    on the verb "fakes" the parser tagged as a noun)."""
+    head = verb.head
+    while head.i != verb.i:
         if head.i in subjects:
             return subjects[head.i]
-        if head is not verb and _is_verb(head):
-            return _subject_of(head, state, s_index, known, subjects)
+        if _is_verb(head):
+            found = _subject_of(head, state, s_index, known, subjects)
+            if found is not None:
+                return found
+        if head.head.i == head.i:
+            break
+        head = head.head
     return None
+
+
+def _stray_subject(verb: Any, known: set[str]) -> _Mention | None:
+    """The subject of a verb the parser gave none, when a name stands right before it: the
+    small model reads "Tom dribbles toward the basket while ..." as the compound noun "Tom
+    dribbles" (Tom a ``compound`` of the verb) and "Tom runs to the corner and Jerry dribbles
+    ..." with Jerry a conjunct of "corner". A name that is another verb's subject is left
+    alone; so are pronouns (they have their own resolution)."""
+    for child in verb.lefts:
+        if child.dep_ in STRAY_SUBJECT_DEPS and _name_of(child, known):
+            return _Mention(_name_of(child, known))
+    if verb.i == verb.sent.start:
+        return None
+    prev = verb.nbor(-1)
+    name = _name_of(prev, known)
+    if name is None or prev.dep_ in {"nsubj", "nsubjpass"}:
+        return None
+    return _Mention(name)
 
 
 def _subject_of_repaired(verb: Any, sent: Any, subjects: dict[int, _Mention], state: _State,
@@ -321,7 +548,7 @@ def _subject_of_repaired(verb: Any, sent: Any, subjects: dict[int, _Mention], st
         earlier = [i for i in subjects if i < verb.i]
         return subjects[max(earlier)] if earlier else None
     if prev.lower_ == "who":
-        head = prev.head if prev.head is not verb else verb.head
+        head = prev.head if prev.head.i != verb.i else verb.head
         return _character_of(head, state, s_index, known, role="subject")
     return _character_of(prev, state, s_index, known, role="subject")
 
@@ -344,11 +571,19 @@ def _character_of(token: Any, state: _State, s_index: int, known: set[str],
             candidates = [n for n in reversed(state.last_subjects)] + list(reversed(state.recent))
         else:
             candidates = list(reversed(state.recent))
-        candidates = [c for c in candidates if c not in exclude]
+        gender = PRONOUN_GENDER.get(lower)
+        if gender and (s_index, gender) in state.said:
+            # "A1 passes to her and she shoots": she is whoever her was
+            candidates.insert(0, state.said[(s_index, gender)])
+        candidates = [c for c in candidates if c not in exclude
+                      and (gender is None or state.gender.get(c, gender) == gender)]
         if not candidates:
             state.problems.append(Problem(s_index, word,
                                           "pronoun with no character before it; name them"))
             return None
+        if gender:
+            state.gender.setdefault(candidates[0], gender)
+            state.said[(s_index, gender)] = candidates[0]
         return _Mention(candidates[0])
     if lower in THING_PRONOUNS:
         return None
@@ -365,10 +600,22 @@ def _conj_group(token: Any, state: _State, s_index: int, known: set[str]) -> tup
     """"Alice and Bob walk" -> both; the conjuncts of a subject noun."""
     names = []
     for t in [token, *[c for c in token.conjuncts]]:
+        if t.i != token.i and _stray_subject_of_next(t):
+            continue        # "by A5 and A1 cuts": A1 is the subject of "cuts", not a doer here
         name = _name_of(t, known)
         if name:
             names.append(name)
     return tuple(dict.fromkeys(names)) if len(names) > 1 else ()
+
+
+def _stray_subject_of_next(token: Any) -> bool:
+    """Whether ``token`` stands right before a verb that has no subject of its own (so it is
+    that verb's subject, whatever the parser hung it on)."""
+    if token.i + 1 >= token.sent.end:
+        return False
+    nxt = token.nbor(1)
+    return nxt.pos_ == "VERB" and not any(c.dep_ in {"nsubj", "nsubjpass"}
+                                          for c in nxt.children)
 
 
 def _name_of(token: Any, known: set[str]) -> str | None:
@@ -377,7 +624,8 @@ def _name_of(token: Any, known: set[str]) -> str | None:
         return text
     if token.pos_ == "PROPN" or (token.ent_type_ in {"PERSON", "ORG", "NORP"} and
                                  token.pos_ != "PRON"):
-        parts = [c.text for c in token.lefts if c.dep_ == "compound" and c.pos_ == "PROPN"]
+        parts = [c.text for c in token.lefts if c.dep_ == "compound" and c.pos_ == "PROPN"
+                 and c.is_alpha and c.sent.start == token.sent.start]
         return " ".join([*parts, text])
     if token.pos_ == "NOUN" and token.lemma_.lower() in PERSON_NOUNS and \
             token.lemma_.lower() not in NOT_CHARACTER_NOUNS:
@@ -385,38 +633,67 @@ def _name_of(token: Any, known: set[str]) -> str | None:
     return None
 
 
+@dataclass
+class _Roles:
+    """What a verb's dependents say: the object character (``receives_thing`` when it is the
+    ``to`` receiver or dative of a handed thing rather than the one acted on), the
+    prepositional targets, temporal links and the handed thing's noun (``ball``, ``cup``)."""
+
+    obj: str | None
+    targets: list[Target]
+    temporal: list[tuple[str, str | None]]
+    receives_thing: bool = False
+    thing: str | None = None
+
+
 def _object_and_targets(verb: Any, sent: Any, state: _State, s_index: int, known: set[str],
-                        exclude: set[str], action_ids: set[int], repaired: bool,
-                        ) -> tuple[str | None, list[Target], list[tuple[str, str | None]]]:
+                        exclude: set[str], action_ids: set[int], repaired: bool) -> _Roles:
     """The object character (an interaction), the prepositional targets, and the temporal
     links found in prepositions that govern another action ("after A3 screens")."""
     obj: str | None = None
+    receives_thing = False
+    thing: str | None = None
     targets: list[Target] = []
     temporal: list[tuple[str, str | None]] = []
     lemma = _action_lemma(verb)
-    objects = [c for c in verb.children if c.dep_ in {"dobj", "dative", "obj", "iobj"}]
+    objects = [c for c in verb.children if c.dep_ in {"dobj", "dative", "obj", "iobj"}
+               and c.pos_ != "ADP"]
+    agent = _passive_agent(verb)
+    if agent is not None:         # "D2 is screened by A4": D2 is the one screened
+        objects += [c for c in verb.children if c.dep_ == "nsubjpass"]
     if repaired and verb.i + 1 < sent.end:
         objects.append(verb.nbor(1))
     for child in objects:
         mention = _character_of(child, state, s_index, known, role="object", exclude=exclude)
         if mention is not None and not mention.is_group:
-            obj = obj or mention.name
-    preps = [t for t in sent if t.dep_ in {"prep", "agent"}
+            if obj is None:
+                obj = mention.name
+                receives_thing = child.dep_ in {"dative", "iobj"}
+        elif mention is None and child.pos_ == "NOUN" and thing is None:
+            thing = child.lemma_.lower()
+    preps = [t for t in sent if (t.dep_ in {"prep", "agent"} or t.dep_ == "dative"
+                                 and t.pos_ == "ADP")         # "gives the keys to the boy"
              and (t.head.i in action_ids or t.head.i < verb.i < t.i)
-             and _nearest_action(t, action_ids) == verb.i]
+             and _nearest_action(t, action_ids) == verb.i
+             and not (agent is not None and t.dep_ == "agent")]
+    # "gets the ball from A1": the parser hangs the preposition on the object
+    seen = {t.i for t in preps}
+    preps += [g for c in objects if c.dep_ == "dobj" and c.lemma_.lower() in BALL_NOUNS
+              for g in c.children if g.dep_ == "prep" and g.lemma_.lower() != "of"
+              and g.i not in seen and _nearest_action(g, action_ids) == verb.i]
     preps += [g for c in verb.children if c.dep_ in {"prt", "advmod"} for g in c.children
               if g.dep_ == "prep"]                  # "passes it back to A1", "over to A3"
     if lemma != _lemma(verb):   # "sets a screen on D2": the noun carries the prepositions
         preps += [g for c in objects if c.lemma_.lower() in ACTION_NOUNS for g in c.children
                   if g.dep_ == "prep"]
     for prep in preps:
-        inner = [t for t in prep.subtree if t.i in action_ids and t is not verb]
+        inner = [t for t in prep.subtree if t.i in action_ids and t.i != verb.i]
         if inner and prep.lemma_.lower() in CLAUSE_PREPS:
             temporal.append((prep.lemma_.lower(), _lemma(inner[0])))
             continue
         for pobj in [c for c in prep.children if c.dep_ == "pobj"]:
             for node in [pobj, *pobj.conjuncts]:
-                if node.i in action_ids or (node.i + 1 in action_ids and node is not pobj):
+                if node.i in action_ids or (node.i + 1 in action_ids and node.i != pobj.i):
                     continue
                 name = _name_of(node, known)
                 mention = _Mention(name) if name else _character_of(
@@ -426,6 +703,7 @@ def _object_and_targets(verb: Any, sent: Any, state: _State, s_index: int, known
                                         or prep.lemma_.lower() in {"on", "for"}
                                         and lemma in {"screen", "block", "pick"}):
                         obj = mention.name
+                        receives_thing = prep.lemma_.lower() == "to"
                     else:
                         targets.append(Target(prep.lemma_.lower(), mention.name, True))
                     continue
@@ -433,7 +711,7 @@ def _object_and_targets(verb: Any, sent: Any, state: _State, s_index: int, known
                     name = _noun_phrase(node)
                     targets.append(Target(prep.lemma_.lower(), name))
                     state.objects.append(name)
-    return obj, targets, temporal
+    return _Roles(obj, targets, temporal, receives_thing, thing)
 
 
 def _nearest_action(token: Any, action_ids: set[int]) -> int:

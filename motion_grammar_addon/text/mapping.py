@@ -31,7 +31,8 @@ PHRASES = {"lay in": "layup", "lay up": "layup", "pick up": "pickup", "put down"
            # single verbs whose GloVe neighbours mislead on a basketball library (measured
            # on the shipped library: throw/toss -> catch, shove -> dribble, defend -> hold,
            # cut -> push); the word the verb means here decides instead
-           "throw": "pass", "toss": "pass", "shove": "push", "defend": "guard", "cut": "run"}
+           "throw": "pass", "toss": "pass", "shove": "push", "defend": "guard", "cut": "run",
+           "score": "shoot"}          # score -> pass on the shipped library
 AGGRESSIVE = frozenset({"push", "block", "screen", "guard", "punch", "kick", "shove", "hit"})
 ACTIVE = frozenset({"run", "dribble", "layup", "shoot", "feint", "block", "jump", "pass"})
 PASSIVE = frozenset({"walk", "idle", "hold", "catch", "stand"})

@@ -24,6 +24,11 @@ class ScriptAction:
     ``passive`` marks the object's side of an interaction (the receiver of a pass): its
     ``verb`` is the counterpart (``catch``) and ``object`` names the active character.
     ``temporal`` holds words such as "then", "while", "after" with the verb they relate to.
+    ``word`` is the verb as written, so messages can point at it. ``receives`` marks a verb
+    that says the ball is received ("catches it", "gets the ball"); ``said`` is the word of
+    such a verb merged into the catch a pass implies, and ``implied`` marks an action the
+    text states only through another character's verb ("catches the pass from Tom": Tom
+    passes).
     """
 
     verb: str
@@ -35,6 +40,10 @@ class ScriptAction:
     passive: bool = False
     temporal: list[tuple[str, str | None]] = field(default_factory=list)
     order: float = 0.0
+    word: str = ""
+    receives: bool = False
+    said: str | None = None
+    implied: bool = False
 
     @property
     def phrase(self) -> str:
@@ -48,6 +57,10 @@ class ScriptAction:
             data["particle"] = self.particle
         if self.passive:
             data["passive"] = True
+        if self.said:
+            data["said"] = self.said
+        if self.implied:
+            data["implied"] = True
         if self.temporal:
             data["temporal"] = [{"word": w, "ref": r} for w, r in self.temporal]
         return data

@@ -17,6 +17,12 @@ the label decides the element:
 | feint, pivot_left, pivot_right          | ``feint`` along a short path                |
 | idle, hold                              | nothing drawn (standing)                    |
 
+A handover (the object catches what the subject passes, hands, throws or swings to it) is
+always ``pass``; a catch no pass explains ("A2 catches the ball and shoots") stands (idle,
+hold), never a second shot; outside a ball game (no ids, court places, ball-game verbs or
+ball) no shot, feint or dribble. ``Staging.describe_element`` names an element by the words
+it came from, so problems found in the diagram can be told in the script's terms.
+
 Places: a ``scene`` mapping (name -> [x, y]) from the user or the Blender scene, then the
 court's landmarks (rim, corner, wing, elbow, free throw line, top of the key, baseline,
 half court, paint); any other place gets a free spot on the court and a problem saying so.
@@ -44,6 +50,8 @@ SHOT_LABELS = frozenset({"shoot", "layup"})
 CONTACT_LABELS = frozenset({"screen", "push", "block"})
 FEINT_LABELS = frozenset({"feint", "pivot_left", "pivot_right", "fake_shot"})
 STILL_LABELS = frozenset({"idle", "hold"})   # catch only as the passive side of a pass
+# Labels that need a ball in the player's hands: not for an everyday scene with no ball.
+BALL_LABELS = SHOT_LABELS | FEINT_LABELS | {"dribble"}
 # Labels a verb may take, by its role in the sentence.
 WITH_OBJECT = frozenset({"pass", "guard"}) | CONTACT_LABELS
 WITHOUT_OBJECT = MOVE_LABELS | SHOT_LABELS | FEINT_LABELS | STILL_LABELS
@@ -113,17 +121,51 @@ class Staging:
                 and self.diagram["elements"][s["element"]]["type"] == "move"
                 and {"walk", "run"} & set(s.get("posterior") or {})}
 
+    def element_source(self, index: int) -> dict | None:
+        """The script words a diagram element was staged from: character, verb, the word as
+        written, its sentence (0-based) and the motion label; None for an unknown index."""
+        return next((s for s in self.steps if s.get("element") == index), None)
+
+    def describe_element(self, index: int, short: bool = False) -> str | None:
+        """How messages name an element in the script's own words:
+        ``'shoots' (Jerry's shoot, sentence 3)``; a motion other than the verb is said
+        (``'drives' (A1's drive, sentence 1, acted as run)``). ``short`` leaves out
+        the word and sentence (for the element a problem is already placed at):
+        ``Jerry's shoot``."""
+        step = self.element_source(index)
+        if step is None:
+            return None
+        acted = "" if step["motion"] == step["verb"] else f"acted as {step['motion']}"
+        implied = f"implied by '{step['word']}'" if step.get("implied") else ""
+        what = f"{step['character']}'s {step['verb']}"
+        if short:
+            notes = ", ".join(n for n in (acted, implied) if n)
+            return f"{what} ({notes})" if notes else what
+        notes = ", ".join(n for n in (f"sentence {step['sentence'] + 1}", acted, implied) if n)
+        word = "" if step.get("implied") else f"'{step['word']}' "
+        return f"{word}({what}, {notes})"
+
     @property
     def f_word_energy(self) -> float:
         """-log f_word = -sum log P(m|w) over the script's actions."""
         return float(-sum(math.log(max(c["p"], 1e-12)) for c in self.choices))
 
 
+# Verbs only a ball game has (a script with them is one even without ids or court places).
+BALL_GAME_VERBS = frozenset({"shoot", "dribble", "dunk", "lay", "layup", "screen", "rebound",
+                             "score", "pivot", "feint", "fake"})
+
+
 def is_basketball(parsed: ParsedScript) -> bool:
+    """A ball game: player ids, court places, ball-game verbs ("Sam passes to Mia. Mia
+    shoots.") or a ball; otherwise an everyday scene (no shots, feints or dribbles)."""
     names = [c.name for c in parsed.characters]
     places = {canonical_place(o) for o in parsed.objects}
+    verbs = {a.verb for c in parsed.characters for a in c.actions}
     return any(PLAYER_ID.match(n) for n in names) or bool(
-        places & {"rim", "basket", "hoop", "paint", "free throw line", "corner", "wing"})
+        places & {"rim", "basket", "hoop", "paint", "free throw line", "corner", "wing"}) \
+        or bool(verbs & BALL_GAME_VERBS) or any(
+            re.search(r"\bball\b", s, re.IGNORECASE) for s in parsed.sentences)
 
 
 class _Stage:
@@ -187,17 +229,39 @@ PATH_PREPS = frozenset({"to", "toward", "towards", "into", "past", "through", "a
                         "along", "around", "after", "onto"})
 
 
-def _allowed(action: ScriptAction, mapper_labels: list[str]) -> list[str]:
-    """Labels the action's role allows: an interaction needs a partner side; a verb that
-    goes somewhere ("cuts to the basket") is locomotion."""
+def _allowed(action: ScriptAction, mapper_labels: list[str], handover: bool = False,
+             ball_game: bool = True) -> list[str]:
+    """Labels the action's role allows: a handover (the object catches what the subject
+    hands, throws or swings to it) is a pass, whatever GloVe says of the verb; another
+    interaction needs a partner side; a verb that goes somewhere ("cuts to the basket") is
+    locomotion; a catch no pass explains ("A2 catches the ball and shoots") is standing
+    with the ball, never a second shot or pass. Outside a ball game (``ball_game`` False:
+    "Peter jumps over the fence") no shot, feint or dribble."""
+    if handover and "pass" in mapper_labels:
+        return ["pass"]
     if action.object and not action.passive:
         pool = WITH_OBJECT
+    elif action.receives and not action.passive:
+        pool = STILL_LABELS
     elif any(t.prep in PATH_PREPS for t in action.targets):
         pool = MOVE_LABELS
     else:
         pool = WITHOUT_OBJECT
-    allowed = [label for label in mapper_labels if label in pool]
-    return allowed or [label for label in mapper_labels if label in WITHOUT_OBJECT]
+    fallback = WITHOUT_OBJECT
+    if not ball_game:
+        pool, fallback = pool - BALL_LABELS, WITHOUT_OBJECT - BALL_LABELS
+    for labels in (pool, fallback, WITHOUT_OBJECT):      # the library may lack some labels
+        allowed = [label for label in mapper_labels if label in labels]
+        if allowed:
+            return allowed
+    return []
+
+
+def handovers(parsed: ParsedScript) -> set[tuple[int, int]]:
+    """(sentence, token) of the verbs whose object catches what they hand over: the reader
+    gives the receiver a catch on the same verb."""
+    return {(a.sentence, a.token) for c in parsed.characters for a in c.actions
+            if a.passive and a.verb == "catch"}
 
 
 def choose_labels(parsed: ParsedScript, mapper: VerbMapper,
@@ -208,12 +272,17 @@ def choose_labels(parsed: ParsedScript, mapper: VerbMapper,
     posterior restricted to the labels the action's role allows; the most probable label,
     or one drawn from the posterior when ``rng`` is given (the Q_w relabelling jump)."""
     out = {}
+    handed = handovers(parsed)
+    ball_game = is_basketball(parsed)
     for character in parsed.characters:
         prior = (priors or {}).get(character.name)
         for k, action in enumerate(character.actions):
             if action.passive:
                 continue
-            allowed = _allowed(action, mapper.labels)
+            allowed = _allowed(action, mapper.labels,
+                               handover=bool(action.object) and
+                               (action.sentence, action.token) in handed,
+                               ball_game=ball_game)
             mapping = mapper.map(action.phrase, prior)
             idx = [mapper.labels.index(l) for l in allowed]
             post = mapping.posterior[idx]
@@ -282,7 +351,9 @@ def stage_script(parsed: ParsedScript, mapper: VerbMapper,
         place = next((stage.places[t.name] for t in action.targets
                       if not t.is_character and t.name in stage.places), None)
         steps.append({"label": f"{who} {action.phrase}", "player": _player_id(who),
-                      "place": place,
+                      "character": who, "verb": action.phrase, "motion": label,
+                      "word": action.word or action.verb, "sentence": sentence,
+                      "implied": action.implied, "place": place,
                       "element": len(stage.elements) - 1 if element is not None else None,
                       "posterior": dict(zip(allowed_labels, map(float, post)))})
     diagram = {"format": "motion-grammar/diagram@1", "name": name, "court": "fiba-half",

@@ -144,3 +144,88 @@ def test_cli_text_parse_json_from_stdin():
 def test_cli_text_parse_empty_input_exits_1():
     res = _cli("text", "parse", "--json", stdin="")
     assert res.returncode == 1 and "empty" in res.stderr and res.stdout == ""
+
+
+# --------------------------------------------------------------------------- natural scripts
+EXAMPLE = ("Tom dribbles toward the basket while Jerry runs to the corner. "
+           "Tom passes the ball to Jerry. Jerry catches it and shoots.")
+
+
+def test_held_out_2_accuracy_is_reported_and_above_its_floor():
+    """Held-out set 2 (23 natural scripts annotated by hand before the reader was changed).
+    Before the changes the reader got 6 scripts exactly right and character/verb/object/
+    targets 88.3/72.3/73.4/74.5%; the floors lie about one script's worth of actions (4 of
+    94, ~4%) under the numbers after the changes, so the test fails on a real regression
+    but not on the reader's known misses (docs/text.md lists them) and stays above where
+    the reader started."""
+    acc = evaluate(DATA / "scripts_heldout2.json")
+    print("\n" + acc.table())
+    for text, got, want in acc.mismatches:
+        print("MISMATCH", text, "\n  got ", got, "\n  want", want)
+    assert acc.scripts >= 20
+    assert acc.rate("character") >= 0.90 and acc.rate("verb") >= 0.80
+    assert acc.rate("object") >= 0.80 and acc.rate("targets") >= 0.78
+    assert acc.exact_scripts >= 12
+
+
+def test_the_brief_example_reads_right():
+    """"Tom dribbles ... while ...": the small model makes Tom a compound of "dribbles" (no
+    subject); the name right before the verb is its subject. "Jerry catches it" restates
+    the catch the pass implies: one catch."""
+    parsed = extract_script(EXAMPLE)
+    assert chains(parsed) == {
+        "Tom": [["dribble", None, [["toward", "basket"]]], ["pass", "Jerry", []]],
+        "Jerry": [["run", None, [["to", "corner"]]], ["catch", "Tom", []], ["shoot", None, []]]}
+    assert not any("no character" in p.message for p in parsed.problems), parsed.problems
+
+
+@pytest.mark.parametrize("text,said", [
+    ("Tom passes the ball to Jerry. Jerry catches it and shoots.", "catches"),
+    ("A1 passes the ball to A2. A2 receives it and drives to the basket.", "receives"),
+    ("A1 passes to A3, who gets the ball and takes a shot.", "gets"),
+    ("Jerry catches it after Tom passes it to him.", "catches"),
+])
+def test_an_explicit_catch_is_the_catch_the_pass_implies(text, said):
+    parsed = extract_script(text)
+    passer = next(c for c in parsed.characters if any(a.verb == "pass" for a in c.actions))
+    receiver = parsed.character(passer.actions[0].object)
+    catches = [a for a in receiver.actions if a.verb == "catch"]
+    assert len(catches) == 1, chains(parsed)
+    assert catches[0].passive and catches[0].object == passer.name
+    assert catches[0].said == said
+    assert sum(a.verb == "catch" for c in parsed.characters for a in c.actions) == 1
+
+
+def test_a_catch_that_names_the_passer_implies_the_pass():
+    parsed = extract_script("Jerry catches the pass from Tom and shoots.")
+    tom, jerry = parsed.character("Tom"), parsed.character("Jerry")
+    assert [(a.verb, a.object, a.implied) for a in tom.actions] == [("pass", "Jerry", True)]
+    assert [(a.verb, a.object, a.passive) for a in jerry.actions] == [
+        ("catch", "Tom", True), ("shoot", None, False)]
+    assert tom.actions[0].order < jerry.actions[0].order      # the pass comes first
+
+
+def test_a_catch_no_pass_explains_stays_and_a_pass_to_no_one_is_completed():
+    parsed = extract_script("A2 catches the ball and shoots from the wing.")
+    catch = parsed.character("A2").actions[0]
+    assert catch.verb == "catch" and catch.receives and not catch.passive
+    parsed = extract_script("A1 passes. A2 catches it.")
+    assert chains(parsed) == {"A1": [["pass", "A2", []]], "A2": [["catch", "A1", []]]}
+
+
+def test_passive_voice_names_the_doer():
+    parsed = extract_script("Carl is pushed by Dan and falls.")
+    assert chains(parsed) == {"Dan": [["push", "Carl", []]],
+                              "Carl": [["pushed", "Dan", []], ["fall", None, []]]}
+
+
+def test_a_sentence_whose_root_is_no_action_does_not_hang_the_reader():
+    """The small model makes "A3" the root of "A3 fakes left and drives past him." (with
+    "fakes" a noun); walking up from "drives" used to loop forever because spaCy hands out a
+    new Token object per access (``head is node`` is never true)."""
+    res = _cli("text", "parse", "--json",
+               stdin="D3 guards A3 closely. A3 fakes left and drives past him.")
+    assert res.returncode == 0, res.stderr
+    doc = json.loads(res.stdout)
+    got = {c["name"]: [a["verb"] for a in c["actions"]] for c in doc["characters"]}
+    assert got == {"D3": ["guard"], "A3": ["fake", "drive"]}

@@ -16,7 +16,7 @@ import pytest
 
 from motion_grammar_addon.errors import TextError
 from motion_grammar_addon.text import extract_script
-from motion_grammar_addon.text.animate import animate_script
+from motion_grammar_addon.text.animate import ScriptPlayError, animate_script
 from motion_grammar_addon.text.staging import stage_script
 from motion_grammar_addon.tactics import analyse, load_diagram
 
@@ -111,3 +111,66 @@ def test_cli_text_map_lists_labels_top_first(tmp_path):
     assert jog[0]["label"] == "walk"
     assert all(a["p"] >= b["p"] for a, b in zip(jog, jog[1:]))
     assert verbs[1]["posterior"][0]["label"] == "layup"
+
+
+EXAMPLE = ("Tom dribbles toward the basket while Jerry runs to the corner. "
+           "Tom passes the ball to Jerry. Jerry catches it and shoots.")
+
+
+def test_the_brief_example_animates_tom_to_jerry_to_the_shot(sample_library, library_mapper):
+    result = animate_script(EXAMPLE, sample_library, mapper=library_mapper, seed=0,
+                            time_limit=5.0)
+    plan = result.plan
+    assert result.feasible, plan["violations"]
+    ball = [(e["type"], e["player"]) for e in plan["events"]
+            if e["type"] in {"release", "catch", "shot"}]
+    assert ball == [("release", "Tom"), ("catch", "Jerry"), ("shot", "Jerry")]
+    tom = _player(plan, "Tom")["action_string"]
+    assert "dribble" in tom and tom.index("dribble") < tom.index("pass")
+    labels = {(c["character"], c["verb"]): c["label"] for c in plan["text"]["choices"]}
+    assert labels[("Tom", "dribble")] == "dribble" and labels[("Jerry", "shoot")] == "shoot"
+    assert ("Jerry", "catch") not in labels           # the catch is the pass's other side
+
+
+def test_an_impossible_play_is_reported_at_the_sentence_and_word(sample_library,
+                                                                 library_mapper):
+    """A1 shoots after giving the ball away: the problem is placed at 'shoots' in sentence 2
+    and names the pass by its words, not by diagram element numbers."""
+    with pytest.raises(ScriptPlayError) as info:
+        animate_script("A1 passes the ball to A2. A1 shoots from the wing.", sample_library,
+                       mapper=library_mapper, time_limit=2.0)
+    exc = info.value
+    assert isinstance(exc, TextError) and len(exc.script_problems) == 1
+    problem = exc.script_problems[0]
+    assert (problem.sentence, problem.word) == (1, "shoots")
+    assert "A1's shoot" in problem.message and "'passes' (A1's pass, sentence 1)" in \
+        problem.message
+    assert "Fix:" in problem.message and "element " not in problem.message
+    assert exc.problems == [str(problem)]
+
+
+def test_two_elements_of_the_same_verb_are_told_apart_by_their_sentences(library_mapper):
+    """The brief's message named "element 2 (shoot Jerry)" and "element 3 (shoot Jerry)":
+    every element now says which words it was staged from."""
+    parsed = extract_script("Tom shoots. Jerry runs to the corner. Tom passes the ball to "
+                            "Jerry. Jerry shoots.")
+    staging = stage_script(parsed, library_mapper)
+    names = [staging.describe_element(i) for i in range(len(staging.diagram["elements"]))]
+    assert len(set(names)) == len(names), names
+    assert names[0] == "'shoots' (Tom's shoot, sentence 1)"
+
+
+def test_a_catch_no_pass_explains_is_not_staged_as_a_second_shot(library_mapper):
+    staging = stage_script(extract_script("A2 catches the ball and shoots from the wing."),
+                           library_mapper)
+    kinds = [e["type"] for e in staging.diagram["elements"]]
+    assert kinds == ["shoot"], staging.diagram["elements"]
+    analyse(load_diagram(staging.diagram), "basketball")      # a feasible play
+
+
+@pytest.mark.parametrize("text", ["Emma hands the cup to Liam.",
+                                  "A1 passes to A3. A3 swings the ball to A4."])
+def test_a_handover_is_staged_as_a_pass_whatever_the_verb(library_mapper, text):
+    staging = stage_script(extract_script(text), library_mapper)
+    assert all(c["label"] == "pass" for c in staging.choices), staging.choices
+    assert all(p["team"] == "offense" for p in staging.diagram["players"])
