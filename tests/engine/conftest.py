@@ -1,4 +1,5 @@
-"""Engine-suite fixtures shared by the text-to-animation tests."""
+"""Engine-suite fixtures shared by several test modules (the shipped sample library and
+grammar, the text side's verb mapper)."""
 
 from __future__ import annotations
 
@@ -17,6 +18,13 @@ def vector_cache(tmp_path_factory):
 def sample_library():
     from motion_grammar_addon.library import default_library_path, load_library
     return load_library(default_library_path())
+
+
+@pytest.fixture(scope="session")
+def grammar():
+    """The shipped basketball grammar (the thesis appendix)."""
+    from motion_grammar_addon.grammar import load_grammar
+    return load_grammar("basketball")
 
 
 @pytest.fixture(scope="session")

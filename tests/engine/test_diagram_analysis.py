@@ -35,10 +35,6 @@ SCREEN_AND_SHOOT = {
 }
 
 
-@pytest.fixture(scope="module")
-def grammar():
-    return load_grammar("basketball")
-
 
 def edited(base, fn):
     raw = copy.deepcopy(base)

@@ -1,4 +1,4 @@
-"""Synthesis on the real shipped library: every shipped play reaches a scene without
+"""Synthesis on the real shipped sample library: every shipped play reaches a scene without
 violations, and an independent checker written here (from the plan file alone, not the
 sampler's bookkeeping) agrees; incremental updates, seeds, refusal and cancel."""
 
@@ -17,8 +17,7 @@ import numpy as np
 import pytest
 
 from motion_grammar_addon.errors import DiagramError
-from motion_grammar_addon.grammar import load_grammar
-from motion_grammar_addon.library import default_library_path, load_library
+from motion_grammar_addon.library import default_library_path
 from motion_grammar_addon.synthesis import CancelToken, read_plan, synthesize, write_plan
 
 REPO = Path(__file__).resolve().parents[2]
@@ -32,14 +31,6 @@ TOL = {"start": 0.05, "path_end": 1.0, "pass_facing": 60.0, "shot_facing": 50.0,
        "screen_gap": 5, "screen_contact": 1.6, "collision": 0.45, "contact_window": 30}
 
 
-@pytest.fixture(scope="module")
-def library():
-    return load_library(default_library_path())
-
-
-@pytest.fixture(scope="module")
-def grammar():
-    return load_grammar("basketball")
 
 
 def _angle(a: float, b: float) -> float:
@@ -159,8 +150,8 @@ def check_plan(plan: dict) -> list[str]:
 
 
 @pytest.mark.parametrize("name", PLAY_NAMES)
-def test_each_play_reaches_a_scene_without_violations(name, library, grammar, tmp_path):
-    res = synthesize(PLAYS / f"{name}.json", library, grammar, seed=1, time_limit=25.0,
+def test_each_play_reaches_a_scene_without_violations(name, sample_library, grammar, tmp_path):
+    res = synthesize(PLAYS / f"{name}.json", sample_library, grammar, seed=1, time_limit=25.0,
                      chains=2)
     assert res.feasible, f"{name}: {res.violations}"
     assert res.violations == []
@@ -174,8 +165,8 @@ def test_each_play_reaches_a_scene_without_violations(name, library, grammar, tm
     assert check_plan(broken)
 
 
-def test_checker_catches_bad_timing(library, grammar):
-    res = synthesize(PLAYS / "pass_and_shoot.json", library, grammar, seed=0, time_limit=20,
+def test_checker_catches_bad_timing(sample_library, grammar):
+    res = synthesize(PLAYS / "pass_and_shoot.json", sample_library, grammar, seed=0, time_limit=20,
                      chains=1)
     plan = copy.deepcopy(res.plan)
     catch = next(e for e in plan["events"] if e["type"] == "catch")
@@ -194,13 +185,13 @@ def _edited(diagram: dict, dx: float) -> dict:
     return d
 
 
-def test_incremental_update_is_faster_and_feasible(library, grammar):
+def test_incremental_update_is_faster_and_feasible(sample_library, grammar):
     base = json.loads((PLAYS / "screen.json").read_text())
-    first = synthesize(base, library, grammar, seed=1, time_limit=25, chains=2)
+    first = synthesize(base, sample_library, grammar, seed=1, time_limit=25, chains=2)
     assert first.feasible
     edited = _edited(base, 0.3)
-    scratch = synthesize(edited, library, grammar, seed=4, time_limit=25, chains=2)
-    inc = synthesize(edited, library, grammar, seed=4, time_limit=25, chains=2, init=first.plan)
+    scratch = synthesize(edited, sample_library, grammar, seed=4, time_limit=25, chains=2)
+    inc = synthesize(edited, sample_library, grammar, seed=4, time_limit=25, chains=2, init=first.plan)
     assert inc.feasible, inc.violations
     assert check_plan(inc.plan) == []
     assert inc.stats["reused_players"] == len(base["players"])
@@ -209,9 +200,9 @@ def test_incremental_update_is_faster_and_feasible(library, grammar):
         edited["players"][0]["at"][0], abs=1e-3)
 
 
-def test_seeded_runs_reproduce(library, grammar):
-    a = synthesize(PLAYS / "backdoor.json", library, grammar, seed=7, time_limit=20, chains=2)
-    b = synthesize(PLAYS / "backdoor.json", library, grammar, seed=7, time_limit=20, chains=2)
+def test_seeded_runs_reproduce(sample_library, grammar):
+    a = synthesize(PLAYS / "backdoor.json", sample_library, grammar, seed=7, time_limit=20, chains=2)
+    b = synthesize(PLAYS / "backdoor.json", sample_library, grammar, seed=7, time_limit=20, chains=2)
     assert a.feasible and b.feasible
     strip = lambda plan: [(p["action_string"], [c["clip_id"] for c in p["clips"]])
                           for p in plan["players"]]
@@ -220,7 +211,7 @@ def test_seeded_runs_reproduce(library, grammar):
     assert a.plan["players"][0]["root_path"] == b.plan["players"][0]["root_path"]
 
 
-def test_infeasible_diagram_is_refused_before_sampling(library, grammar, tmp_path):
+def test_infeasible_diagram_is_refused_before_sampling(sample_library, grammar, tmp_path):
     two_holders = {
         "format": "motion-grammar/diagram@1", "name": "two balls", "court": "fiba-half",
         "players": [{"id": "A1", "team": "offense", "at": [-2.0, 6.0]},
@@ -230,7 +221,7 @@ def test_infeasible_diagram_is_refused_before_sampling(library, grammar, tmp_pat
                      {"type": "shoot", "player": "A2"}]}
     t = time.perf_counter()
     with pytest.raises(DiagramError) as err:
-        synthesize(two_holders, library, grammar, time_limit=30)
+        synthesize(two_holders, sample_library, grammar, time_limit=30)
     assert time.perf_counter() - t < 5.0
     assert "A2" in str(err.value) or any("A2" in p for p in err.value.problems)
     path = tmp_path / "bad.json"
@@ -244,11 +235,11 @@ def test_infeasible_diagram_is_refused_before_sampling(library, grammar, tmp_pat
     assert not out.exists()
 
 
-def test_cancel_stops_quickly_with_the_best_so_far(library, grammar):
+def test_cancel_stops_quickly_with_the_best_so_far(sample_library, grammar):
     token = CancelToken()
     box = {}
     worker = threading.Thread(target=lambda: box.update(res=synthesize(
-        PLAYS / "weave_pass.json", library, grammar, seed=0, time_limit=60, chains=2,
+        PLAYS / "weave_pass.json", sample_library, grammar, seed=0, time_limit=60, chains=2,
         cancel=token, until_feasible=False)))     # keeps sampling until cancelled
     worker.start()
     time.sleep(1.5)
@@ -267,7 +258,7 @@ def test_cancel_stops_quickly_with_the_best_so_far(library, grammar):
     def stop_soon() -> bool:
         calls["n"] += 1
         return calls["n"] > 3
-    res2 = synthesize(PLAYS / "weave_pass.json", library, grammar, seed=0, time_limit=60,
+    res2 = synthesize(PLAYS / "weave_pass.json", sample_library, grammar, seed=0, time_limit=60,
                       chains=1, cancel=CancelToken(stop_soon), until_feasible=False)
     assert res2.stats["stopped_by"] == "cancelled" and res2.seconds < 10
 

@@ -14,7 +14,6 @@ import numpy as np
 import pytest
 
 from motion_grammar_addon.grammar import load_grammar
-from motion_grammar_addon.library import default_library_path, load_library
 from motion_grammar_addon.scene.kinematics import forward_positions
 from motion_grammar_addon.scene.poses import place_clip, player_motions
 from motion_grammar_addon.synthesis import synthesize
@@ -34,14 +33,10 @@ TORSO = ("Hips", "Spine2", "Head")
 PROXY_SLACK = 0.1
 
 
-@pytest.fixture(scope="module")
-def library():
-    return load_library(default_library_path())
-
 
 @pytest.fixture(scope="module")
-def feats(library):
-    return LibraryFeatures(library)
+def feats(sample_library):
+    return LibraryFeatures(sample_library)
 
 
 @pytest.fixture(scope="module")
@@ -72,29 +67,29 @@ def _still(feats, terminal: str, metric) -> int:
     return best
 
 
-def _torso_world(library, clip: int, pose) -> np.ndarray:
+def _torso_world(sample_library, clip: int, pose) -> np.ndarray:
     """Floor-plane Hips/Spine2/Head (F, 3) complex of a clip rigidly placed like the render
     (``scene.poses.place_clip``), from the engine's forward kinematics."""
-    c = library.clips[clip]
+    c = sample_library.clips[clip]
     rows = slice(c.offset, c.offset + c.length)
-    root = np.asarray(library.root_positions[rows], dtype=float)
-    rot = np.asarray(library.rotations[rows], dtype=float)
+    root = np.asarray(sample_library.root_positions[rows], dtype=float)
+    rot = np.asarray(sample_library.rotations[rows], dtype=float)
     rot /= np.linalg.norm(rot, axis=-1, keepdims=True)
-    pr, pq, _ = place_clip(library.skeleton, root, rot, *pose)
-    sk = library.skeleton
+    pr, pq, _ = place_clip(sample_library.skeleton, root, rot, *pose)
+    sk = sample_library.skeleton
     pos = forward_positions(sk, pr, pq)[:, [sk.index(n) for n in TORSO], :2]
     return pos[..., 0] + 1j * pos[..., 1]
 
 
-def test_body_proxy_is_the_placed_torso(library, feats):
+def test_body_proxy_is_the_placed_torso(sample_library, feats):
     """Within a clip the proxy is exactly the placed clip's pelvis, chest and head."""
     assert feats.body_names == ("pelvis", "chest", "head")
     rng = np.random.default_rng(0)
-    for clip in rng.choice(len(library.clips), 8, replace=False):
+    for clip in rng.choice(len(sample_library.clips), 8, replace=False):
         pose = (rng.uniform(-5, 5), rng.uniform(0, 8), rng.uniform(-math.pi, math.pi))
         inst = instantiate(feats, np.array([clip]), np.asarray(pose))
-        want = _torso_world(library, int(clip), pose)
-        assert np.abs(inst.body(feats) - want).max() < 1e-4, library.clips[clip].clip_id
+        want = _torso_world(sample_library, int(clip), pose)
+        assert np.abs(inst.body(feats) - want).max() < 1e-4, sample_library.clips[clip].clip_id
     # a leaning torso is well away from its root: that is what the root test missed
     assert np.abs(feats.body[:, 2]).max() > 0.4
 
@@ -154,15 +149,15 @@ def test_pelvis_rule_is_the_root_rule(ctx, feats):
     assert term.table[0].tolerance == ctx.tol.collision and "pelvis" in term.table[0].detail
 
 
-def test_proxy_follows_the_rendered_stitched_motion(library, feats):
+def test_proxy_follows_the_rendered_stitched_motion(sample_library, feats):
     """Across seams the render blends clips; the proxy of the plan's own placements
     (steering included) follows the rendered joints within PROXY_SLACK."""
     grammar = load_grammar("basketball")
-    res = synthesize(PLAYS / "pass_and_shoot.json", library, grammar, seed=0,
+    res = synthesize(PLAYS / "pass_and_shoot.json", sample_library, grammar, seed=0,
                      time_limit=20, chains=1)
-    torsos = _rendered_torsos(res.plan, library)
+    torsos = _rendered_torsos(res.plan, sample_library)
     for player in res.plan["players"]:
-        clips = np.array([library.index_of(c["clip_id"]) for c in player["clips"]])
+        clips = np.array([sample_library.index_of(c["clip_id"]) for c in player["clips"]])
         lengths = feats.length[clips]
         rows = np.concatenate([feats.offset[c] + np.arange(feats.length[c]) for c in clips])
         place = np.array([[c["x"], c["y"], math.radians(c["heading_deg"])]
@@ -174,11 +169,11 @@ def test_proxy_follows_the_rendered_stitched_motion(library, feats):
         assert np.abs(body - rendered).max() < PROXY_SLACK, player["id"]
 
 
-def _rendered_torsos(plan, library) -> dict[str, np.ndarray]:
-    sk = library.skeleton
+def _rendered_torsos(plan, sample_library) -> dict[str, np.ndarray]:
+    sk = sample_library.skeleton
     joints = [sk.index(n) for n in TORSO]
     out = {}
-    for pid, m in player_motions(plan, library).items():
+    for pid, m in player_motions(plan, sample_library).items():
         pos = forward_positions(sk, m.root_positions, m.rotations)[:, joints, :2]
         out[pid] = pos[..., 0] + 1j * pos[..., 1]
     return out
@@ -187,16 +182,16 @@ def _rendered_torsos(plan, library) -> dict[str, np.ndarray]:
 # (with the roots-only test, backdoor seed 0 and screen seed 1 came out with torsos
 # 0.03 m apart for 17-57 frames; see bench/bench_collision.py)
 @pytest.mark.parametrize("name,seed", [("pass_and_shoot", 0), ("backdoor", 0), ("screen", 1)])
-def test_synthesised_play_has_no_torso_interpenetration(name, seed, library):
+def test_synthesised_play_has_no_torso_interpenetration(name, seed, sample_library):
     """On what Blender renders (stitched, foot-locked), no two players' torso/head joints
     come closer than the body radius (less the proxy's slack), except the screener and the
     screened defender around the screen."""
     grammar = load_grammar("basketball")
-    res = synthesize(PLAYS / f"{name}.json", library, grammar, seed=seed, time_limit=25.0,
+    res = synthesize(PLAYS / f"{name}.json", sample_library, grammar, seed=seed, time_limit=25.0,
                      chains=2)
     assert res.feasible, res.violations
     tol = Tolerances()
-    torsos = _rendered_torsos(res.plan, library)
+    torsos = _rendered_torsos(res.plan, sample_library)
     n = res.plan["frame_count"]
     frames = np.arange(n)
     screens = [({e["player"], e["on"]}, e["frame"]) for e in res.plan["events"]

@@ -19,11 +19,10 @@ from motion_grammar_addon.synthesis.instantiate import compose, instantiate
 from motion_grammar_addon.synthesis.mcmc import Chain, SceneEval, list_terminals
 from motion_grammar_addon.synthesis.plausibility import Context, build_factors
 from motion_grammar_addon.synthesis.problem import compile_problem
-from motion_grammar_addon.synthesis.proposals import clip_distribution
 from motion_grammar_addon.synthesis.run import initial_players
-from motion_grammar_addon.synthesis.state import with_clips
 from motion_grammar_addon.synthesis.violations import Tolerances
 from motion_grammar_addon.tactics import analyse, load_diagram
+from synthesis_support import assert_q_i_exact
 
 PLAYS = Path(__file__).resolve().parents[2] / "motion_grammar_addon" / "data" / "plays"
 
@@ -102,24 +101,7 @@ def test_q_i_clip_distribution_is_unchanged_by_the_jump(setup):
     """Q_I's guided distribution at slot k depends only on what the jump leaves alone, so
     q(old | new) and q(new | old) come from one distribution (exact Hastings ratio)."""
     ctx, _grammar, players = setup
-    rng = np.random.default_rng(0)
-    checked = 0
-    for i, st in enumerate(players):
-        for k in range(st.n):
-            table = ctx.features.table(st.tokens[k])
-            if table.size < 2:
-                continue
-            before = clip_distribution(ctx, players, i, k, st.tokens[k], st.inst.context(k),
-                                       int(st.inst.start[k]))
-            clips = st.clips.copy()
-            clips[k] = table.index[rng.integers(table.size)]
-            moved = list(players)
-            moved[i] = with_clips(ctx.problem.players[i], ctx.features, st, clips)
-            after = clip_distribution(ctx, moved, i, k, st.tokens[k], moved[i].inst.context(k),
-                                      int(moved[i].inst.start[k]))
-            assert after == pytest.approx(before, rel=1e-9, abs=1e-12)
-            checked += 1
-    assert checked > 10
+    assert_q_i_exact(ctx, players)
 
 
 def test_incremental_energy_matches_full_evaluation(setup):

@@ -1,4 +1,4 @@
-"""Step-order timing and the starts, on the shipped library: a move that stops short of its
+"""Step-order timing and the starts, on the shipped sample library: a move that stops short of its
 end is expected to arrive late (so the passer whose early pass set the deadline gets
 blamed), Q_I's guided choice hurries a late runner, path starts are grown from the clips
 covering the most ground, bootstraps avoid interactions the diagram lacks, a first catch
@@ -12,8 +12,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from motion_grammar_addon.grammar import load_grammar
-from motion_grammar_addon.library import default_library_path, load_library
 from motion_grammar_addon.synthesis import Weights, synthesize
 from motion_grammar_addon.synthesis.features import LibraryFeatures
 from motion_grammar_addon.synthesis.mcmc import list_terminals
@@ -23,32 +21,25 @@ from motion_grammar_addon.synthesis.problem import compile_problem
 from motion_grammar_addon.synthesis.proposals import clip_distribution
 from motion_grammar_addon.synthesis.run import (_bootstrap_player, _ground_token, grow_paths,
                                                initial_players)
-from motion_grammar_addon.synthesis.state import make_player_state, map_anchors, with_clips
+from motion_grammar_addon.synthesis.state import make_player_state, map_anchors
 from motion_grammar_addon.synthesis.timing import (SHORTFALL_SLACK, element_span,
                                                    locomotion_pace, order_window)
 from motion_grammar_addon.synthesis.violations import Tolerances
 from motion_grammar_addon.tactics import analyse, load_diagram
+from synthesis_support import assert_q_i_exact
 
 PLAYS = Path(__file__).resolve().parents[2] / "motion_grammar_addon" / "data" / "plays"
 
 
-@pytest.fixture(scope="module")
-def library():
-    return load_library(default_library_path())
 
 
 @pytest.fixture(scope="module")
-def grammar():
-    return load_grammar("basketball")
-
-
-@pytest.fixture(scope="module")
-def double_team(library, grammar):
+def double_team(sample_library, grammar):
     """The compiled double-team play and a bootstrapped start (A1 dribbles and passes to
     A2 at step 3; D2 runs a 6.8 m path at step 2, which must end before that pass)."""
     diagram = load_diagram(PLAYS / "double_team.json")
     problem = compile_problem(diagram, analyse(diagram, grammar), grammar)
-    feats = LibraryFeatures(library)
+    feats = LibraryFeatures(sample_library)
     problem.fps = feats.fps
     problem.pace = locomotion_pace(feats)
     ctx = Context(problem, feats, Weights(), Tolerances())
@@ -97,7 +88,7 @@ def test_a_move_that_stops_short_is_expected_late(double_team):
     assert span.lo == span.hi == arrival
     lacking = (gap - SHORTFALL_SLACK) / ctx.problem.pace * ctx.features.fps
     assert span.hi_e == pytest.approx(arrival + lacking)
-    # the library's running pace is a running pace
+    # the sample library's running pace is a running pace
     assert 1.5 < ctx.problem.pace < 4.0
 
 
@@ -177,24 +168,7 @@ def test_q_i_stays_exact_with_order_windows(double_team):
     """The order windows read only the other players and the slot's context, so Q_I's
     guided distribution is still the same before and after a clip swap (exact ratio)."""
     ctx, _grammar, players, _ids, _move, _pass = double_team
-    rng = np.random.default_rng(0)
-    checked = 0
-    for i, st in enumerate(players):
-        for k in range(st.n):
-            table = ctx.features.table(st.tokens[k])
-            if table.size < 2:
-                continue
-            before = clip_distribution(ctx, players, i, k, st.tokens[k], st.inst.context(k),
-                                       int(st.inst.start[k]))
-            clips = st.clips.copy()
-            clips[k] = table.index[rng.integers(table.size)]
-            moved = list(players)
-            moved[i] = with_clips(ctx.problem.players[i], ctx.features, st, clips)
-            after = clip_distribution(ctx, moved, i, k, st.tokens[k], moved[i].inst.context(k),
-                                      int(moved[i].inst.start[k]))
-            assert after == pytest.approx(before, rel=1e-9, abs=1e-12)
-            checked += 1
-    assert checked > 10
+    assert_q_i_exact(ctx, players)
 
 
 def test_path_starts_repeat_the_token_covering_most_ground(double_team):
@@ -220,32 +194,32 @@ def test_path_starts_repeat_the_token_covering_most_ground(double_team):
 
 
 @pytest.mark.parametrize("seed", [0, 2])
-def test_double_team_is_feasible_within_the_default_budget(seed, library, grammar):
+def test_double_team_is_feasible_within_the_default_budget(seed, sample_library, grammar):
     """The seeds that were infeasible at the defaults (10 s, 4 chains): D2 stopped 2-4 m
     short of its path end while A1 passed too early for it. A seeded run's rounds do not
     depend on machine load (the time limit here is only a safety cap), so the budget is
     counted in rounds: 10 s gave 15-24 rounds on the 2-core development machine, where
     these seeds took 64+ (seed 0, still infeasible at 40 s) and 53 rounds before the fix
     and now take 18 and 12 (two of them the polish after the first feasible scene)."""
-    res = synthesize(PLAYS / "double_team.json", library, grammar, seed=seed,
+    res = synthesize(PLAYS / "double_team.json", sample_library, grammar, seed=seed,
                      time_limit=60.0, chains=4)
     assert res.feasible, res.violations
     assert res.stats["rounds"] <= 24
 
 
-def _compiled(library, grammar, name):
+def _compiled(sample_library, grammar, name):
     diagram = load_diagram(PLAYS / f"{name}.json")
     problem = compile_problem(diagram, analyse(diagram, grammar), grammar)
-    feats = LibraryFeatures(library)
+    feats = LibraryFeatures(sample_library)
     problem.fps = feats.fps
     problem.pace = locomotion_pace(feats)
     return diagram, Context(problem, feats, Weights(), Tolerances())
 
 
-def test_bootstrap_avoids_interactions_the_diagram_lacks(library, grammar):
+def test_bootstrap_avoids_interactions_the_diagram_lacks(sample_library, grammar):
     """Give-and-go's A2 (catch, pass) is bootstrapped without a screen as its move after
     the pass: list jumps cannot delete one, so it would stay an extra action."""
-    _diagram, ctx = _compiled(library, grammar, "give_and_go")
+    _diagram, ctx = _compiled(sample_library, grammar, "give_and_go")
     players, _ = initial_players(ctx, grammar, np.random.default_rng(0),
                                  rep=list_terminals(grammar, ctx.features))
     for seed in range(6):
@@ -254,10 +228,10 @@ def test_bootstrap_avoids_interactions_the_diagram_lacks(library, grammar):
             assert map_anchors(spec, st.tokens)[1].size == 0, (spec.id, st.tokens)
 
 
-def test_a_first_catch_faces_the_passer(library, grammar):
+def test_a_first_catch_faces_the_passer(sample_library, grammar):
     """Passing drills' A2 first catches A1's pass, then passes on: it starts facing A1 (the
     ball), not the rim; a player whose first action is a pass faces its receiver."""
-    diagram, ctx = _compiled(library, grammar, "passing_drills")
+    diagram, ctx = _compiled(sample_library, grammar, "passing_drills")
     at = {p.id: np.asarray(p.at, dtype=float) for p in diagram.players}
     for spec in ctx.problem.players:
         first = spec.anchors[0]
