@@ -32,7 +32,7 @@ class MG_GrammarSuggestion(bpy.types.PropertyGroup):
 
 class MG_GrammarProps(bpy.types.PropertyGroup):
     grammar: StringProperty(name="Grammar", default="basketball",
-                            description="Shipped grammar (basketball, carry) or a .mg file")
+                            description="Shipped grammar (basketball, basketball_appendix, carry) or a .mg file")
     role: StringProperty(name="Role", default=AUTO_ROLE,
                          description="Start role (offense, defense, actor, ...) or a start "
                                      "symbol; 'auto' reads the rig's team")

@@ -629,7 +629,8 @@ _RULE_EXAMPLES = {"pos": "pos(rim)", "dir": "dir(receiver)",
 
 
 def load_grammar(name_or_path: str | Path) -> Grammar:
-    """Load a shipped grammar by name (``basketball``, ``carry``) or a ``.mg`` file."""
+    """Load a shipped grammar by name (``basketball``, ``basketball_appendix``, ``carry``)
+    or a ``.mg`` file."""
     path = resolve_grammar_path(name_or_path)
     try:
         text = path.read_text(encoding="utf-8-sig")  # tolerate a BOM
@@ -637,8 +638,8 @@ def load_grammar(name_or_path: str | Path) -> Grammar:
         raise GrammarError(f"not a text grammar file (byte {exc.start} is not UTF-8)",
                            where=str(path),
                            hint="a grammar is a UTF-8 text file (.mg) as described in "
-                                "docs/grammar-format.md, or a shipped name: basketball, "
-                                "carry") from exc
+                                "docs/grammar-format.md, or a shipped name: "
+                                + ", ".join(shipped_grammars())) from exc
     except OSError as exc:
         raise GrammarError(f"cannot read grammar file: {exc}", where=str(path),
                            hint="check the path and its permissions") from exc

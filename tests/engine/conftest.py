@@ -22,7 +22,7 @@ def sample_library():
 
 @pytest.fixture(scope="session")
 def grammar():
-    """The shipped basketball grammar (the thesis appendix)."""
+    """The shipped basketball grammar (the thesis appendix plus the held-ball ending)."""
     from motion_grammar_addon.grammar import load_grammar
     return load_grammar("basketball")
 

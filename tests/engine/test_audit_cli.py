@@ -41,9 +41,12 @@ def test_json_outputs_are_one_document_each(shared_mocap: Path) -> None:
     assert [d["joints"] for d in info] == [22, 31] and info[1]["frame_time"] < 0.01
     lib = one_json(run("library", "info", "--json", str(LIBRARY)).stdout)
     assert lib["clips"] > 500 and len(lib["terminals"]) == 17 and min(lib["terminals"].values()) > 0
-    sug = one_json(run("grammar", "suggest", "--grammar", "basketball", "--start", "S_A",
-                       "walk", "catch", "--json").stdout)
+    sug = one_json(run("grammar", "suggest", "--grammar", "basketball_appendix", "--start",
+                       "S_A", "walk", "catch", "--json").stdout)
     assert "shoot" in sug["next"] and "walk" not in sug["next"] and sug["complete"] is False
+    sug = one_json(run("grammar", "suggest", "--grammar", "basketball", "--start", "S_A",
+                       "walk", "catch", "--json").stdout)   # may end with the ball held
+    assert "shoot" in sug["next"] and "walk" not in sug["next"] and sug["complete"] is True
     diag = one_json(run("diagram", "check", "--json", str(PLAYS / "give_and_go.json")).stdout)
     assert diag["feasible"] is True and diag["ball_holder"] and diag["patterns"]
 
@@ -117,12 +120,12 @@ def test_bad_command_lines_exit_2_with_usage(args: tuple[str, ...]) -> None:
 @pytest.mark.parametrize("args,words", [
     (("library", "info", "/nonexistent/x.mglib"), ("library file not found", "library build")),
     (("grammar", "check", "--grammar", "basketbal", "--start", "S_A", "walk"),
-     ("basketbal", "basketball, carry")),
+     ("basketbal", "basketball, basketball_appendix, carry")),
     (("grammar", "check", "--grammar", "basketball", "--start", "S_X", "walk"),
      ("unknown start 'S_X'", "S_A")),
     (("diagram", "check", "/nonexistent/play.json"), ("/nonexistent/play.json", "check the path")),
     (("grammar", "check", "--grammar", str(LIBRARY), "--start", "S_A", "walk"),
-     ("not a text grammar file", "basketball, carry")),               # a binary file
+     ("not a text grammar file", "basketball, basketball_appendix, carry")),               # a binary file
     (("embed", "discover", "--model", "/nonexistent/m.mgemb", "x.bvh"),
      ("no embedding model", "embed train")),
 ])

@@ -19,7 +19,7 @@ from grammar_oracle import ORACLE, check_tree, encode, oracle_valid
 
 @pytest.fixture(scope="module")
 def bball():
-    return load_grammar("basketball")
+    return load_grammar("basketball_appendix")
 
 
 @pytest.mark.parametrize("start, target", [("offense", 5.0), ("offense", 12.0), ("offense", 30.0),

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import pytest
 
 from motion_grammar_addon.errors import GrammarError
@@ -15,8 +17,8 @@ APPENDIX_TERMINALS = {"run", "walk", "idle", "screen", "hold", "catch", "feint",
                       "block", "push"}
 
 
-def test_basketball_reproduces_the_appendix():
-    g = load_grammar("basketball")
+def test_basketball_appendix_reproduces_the_appendix():
+    g = load_grammar("basketball_appendix")
     assert len(g.nonterminals) == 19 and set(g.nonterminals) == APPENDIX_NONTERMINALS
     assert len(g.terminals) == 17 and set(g.terminals) == APPENDIX_TERMINALS
     assert g.starts == {"offense": "S_A", "defense": "S_D"}
@@ -38,6 +40,24 @@ def test_basketball_reproduces_the_appendix():
     assert g.recognises("guard block push run walk".split(), "defense")
     assert not g.recognises([], "defense")
     assert not g.recognises(["shoot"], "defense")
+
+
+def test_basketball_is_the_appendix_plus_a_held_ball_ending():
+    """The shipped grammar adds exactly ``Attacks -> Ball`` to the appendix: a player's part
+    may end with the ball caught (a drawn last pass, a script ending with a handover)."""
+    g, appendix = load_grammar("basketball"), load_grammar("basketball_appendix")
+    prods = {(p.lhs, p.rhs) for p in g.productions}
+    assert prods - {(p.lhs, p.rhs) for p in appendix.productions} == {("Attacks", ("Ball",))}
+    assert len(g.productions) == len(appendix.productions) + 1
+    assert set(g.terminals) == set(appendix.terminals)
+    for t in g.terminals:   # the same rules (``where`` differs: the file has more lines)
+        assert [replace(r, where="") for r in g.rules_for(t)] == \
+            [replace(r, where="") for r in appendix.rules_for(t)], t
+    for s in ["catch", "run catch pass walk catch dribble", "feint run catch pivot_left"]:
+        assert g.recognises(s.split(), "offense"), s
+        assert not appendix.recognises(s.split(), "offense"), s
+    for s in ["shoot", "run catch pass", "catch fake_shot shoot", "guard", "pass"]:
+        assert not g.recognises(s.split(), "offense"), s
 
 
 def test_basketball_semantic_rules():
@@ -168,7 +188,7 @@ rule a: pos(ball_rack), dist(ball_rack, >= 300mm and < 1.2m), synch(partner, {a,
 
 
 def test_unknown_grammar_name_and_unknown_start():
-    with pytest.raises(GrammarError, match="shipped grammars: basketball, carry"):
+    with pytest.raises(GrammarError, match="shipped grammars: basketball, basketball_appendix, carry"):
         load_grammar("volleyball")
     g = load_grammar("basketball")
     with pytest.raises(GrammarError, match="offense"):

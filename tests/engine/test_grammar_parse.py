@@ -19,7 +19,7 @@ from motion_grammar_addon.grammar import Grammar, derivation_model, load_grammar
 
 @pytest.fixture(scope="module")
 def bball() -> Grammar:
-    return load_grammar("basketball")
+    return load_grammar("basketball_appendix")
 
 
 @pytest.mark.parametrize("start", ["S_A", "S_D"])

@@ -132,6 +132,21 @@ def test_the_brief_example_animates_tom_to_jerry_to_the_shot(sample_library, lib
     assert ("Jerry", "catch") not in labels           # the catch is the pass's other side
 
 
+@pytest.mark.parametrize("text,receiver", [("A1 passes the ball to A2.", "A2"),
+                                           ("Emma hands the cup to Liam.", "Liam")])
+def test_a_script_may_end_with_the_ball_held(text, receiver, sample_library, library_mapper):
+    """The shipped grammar lets a catch end a player's part (the thesis appendix does not:
+    there the receiver had to pass or shoot, and the scene was infeasible)."""
+    result = animate_script(text, sample_library, mapper=library_mapper, seed=0,
+                            time_limit=5.0)
+    plan = result.plan
+    assert result.feasible, plan["violations"]
+    assert [e["type"] for e in plan["events"] if e["type"] in {"release", "catch", "shot"}] \
+        == ["release", "catch"]
+    tokens = _player(plan, receiver)["action_string"]
+    assert {"catch", "hold"} & set(tokens) and not {"pass", "shoot", "layup"} & set(tokens)
+
+
 def test_an_impossible_play_is_reported_at_the_sentence_and_word(sample_library,
                                                                  library_mapper):
     """A1 shoots after giving the ball away: the problem is placed at 'shoots' in sentence 2

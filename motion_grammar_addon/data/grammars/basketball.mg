@@ -1,5 +1,7 @@
 # Basketball grammar: Hyun 2017, "Semantic Analysis for Human Motion Synthesis",
-# appendix "Basketball Grammar". Format: docs/grammar-format.md.
+# appendix "Basketball Grammar", plus one production (marked below) so that a player's part
+# may end with the ball held. The appendix exactly is basketball_appendix.mg.
+# Format: docs/grammar-format.md.
 grammar basketball
 
 start offense S_A
@@ -21,6 +23,10 @@ Move     -> run | walk | idle | screen
 # --- Ball play
 Attacks  -> Ball pass Moves Attacks
 Attacks  -> Ball Shoot | ε
+# not in the appendix: a catch (and what follows it) may end the player's part. In the
+# appendix a catch must lead to a pass or a shot, so a drawn last pass ("A1 passes to A2")
+# or a script that ends with a handover had to get a pass or a shot nobody asked for.
+Attacks  -> Ball
 Ball     -> Catch Pivot Dribble
 
 # Catch
