@@ -51,8 +51,14 @@ def test_append_validate_and_suggest(rig_with_library, mg):
     assert strips[1].frame_start == strips[0].frame_end + 1
     assert all(s.action_slot is not None for s in strips)
 
+    # the thesis appendix wants a pass or a shot after a catch; the shipped grammar lets a
+    # player's part end with the ball held
+    gp.grammar = "basketball_appendix"
     assert bpy.ops.motion_grammar.validate_sequence() == {'FINISHED'}
     assert not gp.valid and gp.fail_index == 2 and "incomplete" in gp.message
+    gp.grammar = "basketball"
+    assert bpy.ops.motion_grammar.validate_sequence() == {'FINISHED'}
+    assert gp.valid and gp.complete and gp.checked_sequence == "run catch"
     assert bpy.ops.motion_grammar.suggest_next() == {'FINISHED'}
     suggested = {s.name: s.clips for s in gp.suggestions}
     assert set(suggested) == {"pivot_left", "pivot_right", "dribble", "pass", "shoot", "layup"}
