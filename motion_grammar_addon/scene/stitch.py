@@ -15,10 +15,17 @@ from ._quat import quat_exp, quat_inv, quat_log, quat_mul
 STITCH_FRAMES = 10  # Delta of the warp window, frames on each side of a seam
 
 
+def warp_weights(t: np.ndarray, delta) -> np.ndarray:
+    """Thesis warping weights ``cos(pi/2 * t / Delta)`` at frame distances ``t`` from a seam
+    (0 beyond Delta); ``delta`` a number or an array broadcasting with ``t``."""
+    t = np.asarray(t, dtype=np.float64)
+    return np.where(t <= delta, np.cos(0.5 * np.pi * np.minimum(t, delta)
+                                       / np.maximum(delta, 1)), 0.0)
+
+
 def warp_window(length: int, delta: int) -> np.ndarray:
-    """Thesis warping weights ``cos(pi/2 * t / Delta)`` for t = 0..length-1 (0 beyond Delta)."""
-    t = np.arange(length, dtype=np.float64)
-    return np.where(t <= delta, np.cos(0.5 * np.pi * t / max(delta, 1)), 0.0)
+    """:func:`warp_weights` for t = 0..length-1."""
+    return warp_weights(np.arange(length), delta)
 
 
 def _sides(seam: int, lo: int, hi: int, delta: int):

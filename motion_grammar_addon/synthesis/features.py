@@ -23,7 +23,7 @@ import numpy as np
 from ..errors import SynthesisError
 from ..motion.fk import forward_kinematics
 from ..motion.motion import Motion
-from ..scene.stitch import STITCH_FRAMES
+from ..scene.stitch import STITCH_FRAMES, warp_weights
 
 # Which clip event marks the terminal's key moment, and where it falls when unannotated
 # (fraction of the clip length).
@@ -107,11 +107,8 @@ def seam_weights(length: np.ndarray, delta: int = STITCH_FRAMES) -> np.ndarray:
     pos = np.arange(int(length.sum())) - np.repeat(starts, length)
     n = np.repeat(length, length)
     span = np.maximum(np.minimum(delta, n - 1), 1).astype(np.float64)
-
-    def window(t: np.ndarray) -> np.ndarray:
-        return np.where(t <= span, np.cos(0.5 * np.pi * np.minimum(t, span) / span), 0.0)
-
-    return np.stack([-0.5 * window(pos), 0.5 * window(n - 1 - pos)], axis=1)
+    return np.stack([-0.5 * warp_weights(pos, span), 0.5 * warp_weights(n - 1 - pos, span)],
+                    axis=1)
 
 
 @dataclass

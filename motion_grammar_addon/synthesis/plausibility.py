@@ -416,15 +416,6 @@ class DefenderFactor:
         return Term(energy, blame, rep.count, rep.table)
 
 
-def _sampled(body: np.ndarray, m: int, step: int) -> np.ndarray:
-    """Rows 0, step, 2 step... of a player's placed proxy, ``m`` of them, the last frame
-    held after the player's end (as ``Instance.pose_at``)."""
-    z = body[::step]
-    if z.shape[0] < m:
-        z = np.concatenate([z, np.repeat(body[-1:], m - z.shape[0], axis=0)])
-    return z
-
-
 @dataclass
 class CollisionFactor:
     """g_collision: binary per pair (thesis), plus a small count so the sampler feels it.
@@ -448,16 +439,16 @@ class CollisionFactor:
     def evaluate(self, ctx, players, report=False) -> Term:
         sa, sb = players[self.a], players[self.b]
         tol = ctx.tol
-        step = tol.collision_step
-        m = -(-max(sa.inst.num_frames, sb.inst.num_frames) // step)
+        frames = np.arange(0, max(sa.inst.num_frames, sb.inst.num_frames), tol.collision_step)
+        m = frames.shape[0]
         if m == 0:
             return Term(0.0)
-        if tol.collision_body > 0:
-            za = _sampled(sa.inst.body(ctx.features), m, step)   # (m, P) x + iy
-            zb = _sampled(sb.inst.body(ctx.features), m, step)
+        if tol.collision_body > 0:                 # (m, P) x + iy, held after a player's end
+            za = sa.inst.body_at(ctx.features, frames)
+            zb = sb.inst.body_at(ctx.features, frames)
         else:                                # roots only: the root path as x + iy
-            za = _sampled(sa.inst.path[:, :2].view(np.complex128), m, step)
-            zb = _sampled(sb.inst.path[:, :2].view(np.complex128), m, step)
+            za = sa.inst.pose_at(frames)[:, :2].view(np.complex128)
+            zb = sb.inst.pose_at(frames)[:, :2].view(np.complex128)
         d_root = np.abs(za[:, :1] - zb[:, :1])                  # (m, 1) pelvis to pelvis
         pelvis = d_root[:, 0] < tol.collision
         # roots farther apart than both bodies' reach and a radius cannot have touching
@@ -475,7 +466,6 @@ class CollisionFactor:
             hit = pelvis
             if not hit.any():
                 return Term(0.0)
-        frames = np.arange(m) * step
         for (_el, who, anchor) in self.windows:
             st = players[who]
             k = int(st.anchor_tok[anchor])
