@@ -21,7 +21,6 @@ import math
 import numpy as np
 
 from ..errors import MotionGrammarError
-from ..motion.fk import pose_kinematics
 from ..motion.rotations import quat_to_matrix
 from ..motion.skeleton import find_joint
 from ..tactics import court
@@ -47,15 +46,36 @@ def _hands(skeleton) -> dict[str, tuple[int, np.ndarray]]:
     return out
 
 
-def _palm_positions(skeleton, root_positions: np.ndarray,
-                    rotations: np.ndarray) -> dict[str, np.ndarray]:
-    """World palm centres (F, 3) of both hands (hand joint plus half the hand bone) and root."""
-    positions, world = pose_kinematics(skeleton, root_positions, rotations,
-                                         with_rotations=True)
-    out = {}
-    for side, (j, palm) in _hands(skeleton).items():
-        out[side] = positions[:, j] + np.einsum("fij,j->fi", quat_to_matrix(world[:, j]), palm)
-    out["root"] = positions[:, 0]
+def hand_chain(skeleton) -> list[int]:
+    """The root, both hands and every joint between (parents before children): all a held
+    ball reads of a pose."""
+    needed: set[int] = set()
+    for j, _ in _hands(skeleton).values():
+        while j >= 0 and j not in needed:
+            needed.add(j)
+            j = int(skeleton.parents[j])
+    return sorted(needed | {0})
+
+
+def _palm_positions(skeleton, root_positions: np.ndarray, rotations: np.ndarray,
+                    joints: list[int] | None = None) -> dict[str, np.ndarray]:
+    """World palm centres (F, 3) of both hands (hand joint plus half the hand bone) and root.
+    ``rotations`` holds every joint, or only ``joints`` (:func:`hand_chain`, in that order).
+    Forward kinematics walks the hands' chains with rotation matrices."""
+    chain = hand_chain(skeleton)
+    column = {j: k for k, j in enumerate(joints)} if joints is not None else None
+    local = quat_to_matrix(rotations[:, [column[j] for j in chain]] if column is not None
+                           else rotations[:, chain])
+    where = {j: k for k, j in enumerate(chain)}
+    world: list[np.ndarray] = [local[:, 0]]
+    pos: list[np.ndarray] = [np.asarray(root_positions, dtype=np.float64)]
+    for k, j in enumerate(chain[1:], start=1):
+        p = where[int(skeleton.parents[j])]
+        pos.append(pos[p] + world[p] @ skeleton.offsets[j])
+        world.append(world[p] @ local[:, k])
+    out = {side: pos[where[j]] + world[where[j]] @ palm
+           for side, (j, palm) in _hands(skeleton).items()}
+    out["root"] = pos[0]
     return out
 
 
@@ -103,44 +123,29 @@ def _in_hands(palms: dict[str, np.ndarray], share: np.ndarray) -> np.ndarray:
     return grip * one + (1 - grip) * both
 
 
-def ball_offsets(library, rows: np.ndarray) -> np.ndarray:
-    """Where a holder's ball is at library ``rows``, ``(len(rows), 3)``: floor-plane offset
-    from the root in the row's own heading frame (+x = the hip heading), and height. The
-    sampler places these at a pass's release and catch to time the flight hand to hand,
-    as the ball path will (seams' stitching aside)."""
-    from ..library.clips import BALL_HAND_NAMES
-    rows = np.asarray(rows, dtype=np.int64)
-    skeleton = library.skeleton
-    rot = np.asarray(library.rotations[rows], dtype=np.float64)
-    rot /= np.linalg.norm(rot, axis=-1, keepdims=True)
-    palms = _palm_positions(skeleton, np.asarray(library.root_positions[rows],
-                                                 dtype=np.float64), rot)
-    owner = np.searchsorted([c.offset for c in library.clips], rows, side="right") - 1
-    per_frame = getattr(library, "ball_hands", None)
-    hands = [(BALL_HAND_NAMES.get(int(per_frame[r])) if per_frame is not None else None)
-             or library.clips[int(o)].ball_hand for r, o in zip(rows, owner)]
-    ball = _in_hands(palms, _right_share(hands))
-    rel = ball[:, :2] - palms["root"][:, :2]
-    head = np.asarray(library.headings, dtype=np.float64)[rows]
-    c, s = np.cos(head), np.sin(head)
-    return np.stack([c * rel[:, 0] + s * rel[:, 1], -s * rel[:, 0] + c * rel[:, 1],
-                     ball[:, 2]], axis=1)
-
-
-def _hold_path(skeleton, library, motion: PlayerMotion, frame_count: int) -> np.ndarray:
-    """Ball centre if this player held it all scene long (dribbling during dribble clips)."""
-    palms = _palm_positions(skeleton, motion.root_positions, motion.rotations)
+def hold_path(library, motion: PlayerMotion, frame_count: int,
+              frames: np.ndarray | None = None) -> np.ndarray:
+    """Ball centre if this player held it all scene long (dribbling during dribble clips);
+    with ``frames``, at those frames only (the same values; hands are posed at those frames
+    alone unless one of them dribbles). What frame f holds depends on the clips around f
+    only (the Stitch window, the hand ease): :func:`held_ball` evaluates it on a few clips."""
     active = _active_instance(motion, frame_count)
     hands = _frame_hands(library, motion)
     terminals = [i.terminal for i in motion.instances]
+    is_dribble = np.array([terminals[active[f]] == "dribble" for f in range(frame_count)])
     # the ball in the labelled hand (both hands between them when unlabelled); the hand
     # share is eased over HAND_SWITCH_FRAMES so a change of hand moves the ball across
     # instead of teleporting it
-    palms = {k: v[:frame_count] for k, v in palms.items()}
     share = _ease(_right_share(hands[:frame_count]), HAND_SWITCH_FRAMES)
+    joints = motion.joints
+    if frames is not None and not is_dribble[frames].any():
+        palms = _palm_positions(library.skeleton, motion.root_positions[frames],
+                                motion.rotations[frames], joints)
+        return _in_hands(palms, share[frames])
+    palms = _palm_positions(library.skeleton, motion.root_positions[:frame_count],
+                            motion.rotations[:frame_count], joints)
     out = _in_hands(palms, share)
     # dribbles: bounce between hand and floor over each run of dribble frames
-    is_dribble = np.array([terminals[active[f]] == "dribble" for f in range(frame_count)])
     f = 0
     while f < frame_count:
         if not is_dribble[f]:
@@ -153,10 +158,26 @@ def _hold_path(skeleton, library, motion: PlayerMotion, frame_count: int) -> np.
         hand = max(set(run), key=run.count) if run else "right"
         _bounce(out, palms[hand], f, g)
         f = g + 1
-    return out
+    return out if frames is None else out[frames]
 
 
 HAND_SWITCH_FRAMES = 9   # frames over which the ball goes from one hand to the other
+
+
+def held_ball(library, player: dict, frame_count: int, frames,
+              lookup: dict[str, int] | None = None, headings: dict | None = None
+              ) -> np.ndarray:
+    """``(len(frames), 3)``: the ball in the hands of the plan entry ``player`` (clips and
+    root path, as plan@1 writes them) at ``frames``, exactly as :func:`ball_path` holds it
+    there (the same stitched motion, hand ease and floor clamp). Given only the clips
+    around those frames (shifted to start at 0), it is the same number: the sampler times
+    a pass with the ball points the finished plan will show (``synthesis.plan``)."""
+    motion = player_motion(player, library, frame_count, lookup, lock_feet_at_seams=False,
+                           headings=headings, raw=False,
+                           joints=hand_chain(library.skeleton))
+    out = hold_path(library, motion, frame_count, np.asarray(frames, dtype=np.int64))
+    out[:, 2] = np.maximum(out[:, 2], BALL_RADIUS)
+    return out
 
 
 def _ease(values: np.ndarray, width: int) -> np.ndarray:
@@ -328,7 +349,6 @@ def ball_path(plan: dict, library, motions: dict[str, PlayerMotion] | None = Non
     """Ball centre (F, 3) for every scene frame of ``plan`` (court frame, metres)."""
     frame_count = int(plan["frame_count"])
     fps = float(plan.get("fps", library.fps))
-    skeleton = library.skeleton
     events = sorted(plan.get("events", []), key=lambda e: int(e.get("frame", 0)))
     holds: dict[str, np.ndarray] = {}
     entries = {p["id"]: p for p in plan.get("players", [])}
@@ -342,11 +362,11 @@ def ball_path(plan: dict, library, motions: dict[str, PlayerMotion] | None = Non
                 # only the ball's holders are needed, and their hands only: the foot lock
                 # (hips, knees, ankles) leaves them alone
                 motion = player_motion(entries[pid], library, frame_count, lookup,
-                                       lock_feet_at_seams=False)
+                                       lock_feet_at_seams=False, raw=False)
             else:
                 raise MotionGrammarError(f"the ball is with {pid!r}, who is not in the plan",
                                          where="plan events", hint="re-run synthesis")
-            holds[pid] = _hold_path(skeleton, library, motion, frame_count)
+            holds[pid] = hold_path(library, motion, frame_count)
         return holds[pid]
 
     holder = _first_holder(plan, events)

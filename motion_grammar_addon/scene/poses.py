@@ -61,9 +61,11 @@ class PlayerMotion:
     rotations: np.ndarray                 # (F, J, 4) local quats (w, x, y, z)
     instances: list[ClipInstance]
     target_root: np.ndarray | None        # (F, 3) plan root_path [x, y, heading rad]
-    raw_positions: np.ndarray             # (F, J, 3) placed clips before stitching (for metrics)
+    raw_positions: np.ndarray | None      # (F, J, 3) placed clips before stitching (for
+    #                                       metrics; None when not asked for)
     source_rows: np.ndarray               # (F,) library frame row shown at each scene frame
     seams: list[int] = field(default_factory=list)  # first scene frame of every clip after the first
+    joints: list[int] | None = None       # the joints ``rotations`` holds (None: all)
 
 
 def _clip_lookup(library) -> dict[str, int]:
@@ -89,13 +91,15 @@ def _instances(player: dict, library, lookup: dict[str, int]) -> list[ClipInstan
     return out
 
 
-def _clip_samples(library, clip_index: int,
-                  frames: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The clip's root positions, rotations and nearest library rows, resampled to ``frames``."""
+def _clip_samples(library, clip_index: int, frames: int, joints: list[int] | None = None
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The clip's root positions, rotations (of ``joints`` only, when given) and nearest
+    library rows, resampled to ``frames``."""
     clip = library.clips[clip_index]
     rows = slice(clip.offset, clip.offset + clip.length)
     root = np.asarray(library.root_positions[rows], dtype=np.float64)
-    rot = np.asarray(library.rotations[rows], dtype=np.float64)
+    rot = np.asarray(library.rotations[rows] if joints is None
+                     else library.rotations[rows][:, joints], dtype=np.float64)
     rot = rot / np.linalg.norm(rot, axis=-1, keepdims=True)
     if frames == clip.length:
         return root, rot, np.arange(clip.offset, clip.offset + clip.length)
@@ -108,14 +112,21 @@ def _clip_samples(library, clip_index: int,
     return root, rot, clip.offset + np.rint(u).astype(int)
 
 
+def clip_headings(skeleton, root: np.ndarray, rot: np.ndarray) -> np.ndarray:
+    """Per-frame hip heading (radians) of clip samples as cut from the library."""
+    return heading_angles(skeleton, pose_kinematics(skeleton, root, rot))
+
+
 def place_clip(skeleton, root: np.ndarray, rot: np.ndarray, x: float, y: float,
-               heading: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Rigidly move a clip so its first root sample is at (x, y) with hip heading ``heading``.
+               heading: float, headings: np.ndarray | None = None
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Rigidly move a clip so its first root sample is at (x, y) with hip heading ``heading``;
+    ``headings``: the samples' own :func:`clip_headings`, when the caller keeps them.
 
     Returns placed root positions, rotations and the per-frame heading (radians).
     """
-    positions = pose_kinematics(skeleton, root, rot)
-    headings = heading_angles(skeleton, positions)
+    if headings is None:
+        headings = clip_headings(skeleton, root, rot)
     turn = heading - headings[0]
     c, s = math.cos(turn), math.sin(turn)
     rel = root[:, :2] - root[0, :2]
@@ -144,8 +155,16 @@ def _wrap(angle: np.ndarray) -> np.ndarray:
 
 def player_motion(player: dict, library, frame_count: int,
                   lookup: dict[str, int] | None = None, stitch: bool = True,
-                  lock_feet_at_seams: bool = True) -> PlayerMotion:
-    """Build one player's continuous motion from the plan entry ``player``."""
+                  lock_feet_at_seams: bool = True, headings: dict | None = None,
+                  raw: bool = True, joints: list[int] | None = None) -> PlayerMotion:
+    """Build one player's continuous motion from the plan entry ``player``. ``headings``:
+    a cache {clip index: :func:`clip_headings`} the caller keeps across calls (the
+    sampler's ball timing); ``raw=False`` leaves ``raw_positions`` None (only metrics read
+    them); ``joints`` (the root first, parents before children) keeps only those joints'
+    rotations, with the values a full run gives them (every step is per joint; no foot
+    lock, which needs the legs)."""
+    if joints is not None and (joints[0] != 0 or lock_feet_at_seams or raw):
+        raise ValueError("a joint subset starts at the root, without foot lock or raw poses")
     skeleton = library.skeleton
     lookup = lookup if lookup is not None else _clip_lookup(library)
     instances = _instances(player, library, lookup)
@@ -153,9 +172,8 @@ def player_motion(player: dict, library, frame_count: int,
     if not instances:
         raise MotionGrammarError("player has no clips", where=f"plan player {pid}",
                                  hint="re-run synthesis; every player needs an action string")
-    joints = len(skeleton.names)
     root = np.zeros((frame_count, 3))
-    rot = np.zeros((frame_count, joints, 4))
+    rot = np.zeros((frame_count, len(skeleton.names) if joints is None else len(joints), 4))
     heading = np.zeros(frame_count)
     source = np.zeros(frame_count, dtype=np.int64)
     filled = np.zeros(frame_count, dtype=bool)
@@ -164,8 +182,17 @@ def player_motion(player: dict, library, frame_count: int,
         if n <= 0:
             raise MotionGrammarError(f"clip {inst.clip_id} ends before it starts",
                                      where=f"plan player {pid} clip {inst.index}")
-        r, q, rows = _clip_samples(library, inst.clip_index, n)
-        pr, pq, ph = place_clip(skeleton, r, q, inst.x, inst.y, inst.heading)
+        own = None
+        if headings is not None and n == library.clips[inst.clip_index].length:
+            own = headings.get(inst.clip_index)
+        if own is None and joints is not None:
+            own = clip_headings(skeleton, *_clip_samples(library, inst.clip_index, n)[:2])
+            if headings is not None and n == library.clips[inst.clip_index].length:
+                headings[inst.clip_index] = own
+        r, q, rows = _clip_samples(library, inst.clip_index, n, joints)
+        if own is None and headings is not None and n == library.clips[inst.clip_index].length:
+            own = headings[inst.clip_index] = clip_headings(skeleton, r, q)
+        pr, pq, ph = place_clip(skeleton, r, q, inst.x, inst.y, inst.heading, own)
         frames = np.arange(inst.start, inst.end + 1)
         keep = (frames >= 0) & (frames < frame_count)
         root[frames[keep]], rot[frames[keep]], heading[frames[keep]] = pr[keep], pq[keep], ph[keep]
@@ -197,7 +224,7 @@ def player_motion(player: dict, library, frame_count: int,
         turn = _wrap(target[:, 2] - heading)
         root[:, :2] = target[:, :2]
         rot[:, 0] = quat_mul(quat_about_z(turn), rot[:, 0])
-    raw_positions = pose_kinematics(skeleton, root, rot)
+    raw_positions = pose_kinematics(skeleton, root, rot) if raw else None
     seams = [i.start for i in instances[1:] if 0 < i.start < frame_count]
     if stitch:
         raw_root, raw_rot = root.copy(), rot.copy()
@@ -210,7 +237,8 @@ def player_motion(player: dict, library, frame_count: int,
     rot /= np.linalg.norm(rot, axis=-1, keepdims=True)
     return PlayerMotion(player=pid, team=player.get("team", "offense"), root_positions=root,
                         rotations=rot, instances=instances, target_root=target,
-                        raw_positions=raw_positions, source_rows=source, seams=seams)
+                        raw_positions=raw_positions, source_rows=source, seams=seams,
+                        joints=joints)
 
 
 def player_motions(plan: dict, library, stitch: bool = True,

@@ -87,6 +87,19 @@ def flight_window(distance: float, fps: float, tol: Tolerances,
     return lo, hi
 
 
+FRAME_EPS = 1e-6   # frames: float slack of the window test
+
+
+def flight_error(distance: float, frames: int, fps: float, tol: Tolerances) -> float:
+    """Frames by which a pass over ``distance`` metres (hand to hand, the plan's ball rows at
+    release and catch) flying ``frames`` frames misses its window, 0 inside it: the one test
+    of a pass's speed, the sampler's pass factor and :func:`check_plan` alike."""
+    lo, hi = flight_window(distance, fps, tol)
+    if lo - FRAME_EPS <= frames <= hi + FRAME_EPS:
+        return 0.0
+    return max(lo - frames, frames - hi)
+
+
 def _holder_checks(plan: dict) -> list[Violation]:
     """Passes chain: whoever releases or shoots has the ball (the holder at the start, the
     receiver of the last catch, anyone after a shot: a loose ball is picked up)."""
@@ -144,11 +157,11 @@ def _ball_checks(plan: dict, tol: Tolerances) -> list[Violation]:
         d = float(np.linalg.norm(ball[c] - ball[r]))
         lo, hi = flight_window(d, fps, tol)
         speed = d / ((c - r) / fps)
-        if not lo - 1e-6 <= c - r <= hi + 1e-6:
+        if flight_error(d, c - r, fps, tol) > 0.0:
             out.append(Violation("ball_speed", str(receiver), el, c, speed,
                                  tol.ball_speed_max if c - r < lo else tol.ball_speed_min,
                                  "m/s", f"release {r} -> catch {c}: {d:.2f} m in {c - r} "
-                                 f"frames (window {math.ceil(lo - 1e-6)}-{math.floor(hi + 1e-6)})"))
+                                 f"frames (window {math.ceil(lo - FRAME_EPS)}-{math.floor(hi + FRAME_EPS)})"))
         for who, f, what in ((passer, r, "release"), (receiver, c, "catch")):
             if who in roots and 0 <= f < len(roots[who]):
                 gap = float(np.hypot(*(ball[f, :2] - roots[who][f, :2])))

@@ -16,7 +16,6 @@ for the SNU library).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -94,17 +93,6 @@ def body_offsets(library, rows: np.ndarray) -> tuple[np.ndarray, tuple[str, ...]
     out = np.zeros((rows.shape[0], len(found) + 1), dtype=np.complex128)
     out[:, 1:] = rel * turn
     return out, ("pelvis",) + tuple(part for _, part in found)
-
-
-def event_ball_offsets(library, event: np.ndarray) -> np.ndarray:
-    """``(C, 3)`` ball offsets (:func:`scene.ball.ball_offsets`) at every clip's event frame;
-    for a library without a skeleton (a synthetic test library), a ball 0.4 m ahead at 1 m."""
-    clips = library.clips
-    if getattr(library, "skeleton", None) is None or getattr(library, "rotations", None) is None:
-        return np.tile([0.4, 0.0, 1.0], (len(clips), 1))
-    from ..scene.ball import ball_offsets
-    rows = np.array([c.offset for c in clips], dtype=np.int64) + event
-    return ball_offsets(library, rows)
 
 
 def seam_weights(length: np.ndarray, delta: int = STITCH_FRAMES) -> np.ndarray:
@@ -202,9 +190,10 @@ class LibraryFeatures:
         self.body_first = self.body[self.offset]
         self.body_extrap = 2.0 * self.body[last] - self.body[np.maximum(last - 1, self.offset)]
         self.seam_share = seam_weights(length)
-        # the ball in the hands at each clip's event (a pass's release, a catch), offset from
-        # the root in the event frame's heading frame, and its height (scene.ball's hold)
-        self.event_ball = event_ball_offsets(library, event)
+        # for the ball at a pass's release and catch (synthesis.plan.event_ball): clip ids to
+        # indices, and each clip's hip headings as scene.poses computes them (filled on use)
+        self.clip_lookup = {cid: i for i, cid in enumerate(self.clip_ids)}
+        self.clip_headings: dict[int, np.ndarray] = {}
         self.advance = advance
         self.length = length
         self.event = event
@@ -232,14 +221,6 @@ class LibraryFeatures:
         except KeyError:
             raise SynthesisError(f"the library has no clip of terminal '{terminal}'",
                                  hint="add labelled clips of it or change the diagram") from None
-
-    def ball_at(self, clip: int, pose: np.ndarray) -> np.ndarray:
-        """World ball centre (3,) in the hands of ``clip``'s event placed at root ``pose``
-        [x, y, heading]."""
-        off = self.event_ball[int(clip)]
-        c, s = math.cos(pose[2]), math.sin(pose[2])
-        return np.array([pose[0] + c * off[0] - s * off[1], pose[1] + s * off[0] + c * off[1],
-                         off[2]])
 
     def has(self, terminal: str) -> bool:
         return terminal in self.tables

@@ -25,6 +25,76 @@ def _r(x: float, nd: int = 4) -> float:
     return round(float(x), nd)
 
 
+def clip_rows(lib_clips, st, ks, shift: int = 0) -> list[dict]:
+    """plan@1 ``clips`` rows of the state's clips ``ks`` (scene frames moved by -``shift``)."""
+    out = []
+    for k in ks:
+        clip = lib_clips[int(st.clips[k])]
+        s, e = int(st.inst.start[k]) - shift, int(st.inst.start[k + 1]) - 1 - shift
+        place = st.inst.place[k]
+        out.append({"clip_id": clip.clip_id, "terminal": st.tokens[k],
+                    "start_frame": s, "end_frame": e,
+                    "source": clip.source, "source_start": int(clip.start),
+                    "source_end": int(clip.end),
+                    "x": _r(place[0]), "y": _r(place[1]),
+                    "heading_deg": _r(math.degrees(place[2]), 3)})
+    return out
+
+
+def root_rows(path: np.ndarray, first: int, count: int) -> list[list[float]]:
+    """plan@1 ``root_path`` rows of scene frames ``first .. first + count - 1`` (the last
+    frame of ``path`` held beyond its end)."""
+    rows = path[np.minimum(np.arange(first, first + count), path.shape[0] - 1)]
+    return np.column_stack([np.round(rows[:, :2], 4),
+                            np.round(np.degrees(rows[:, 2]), 3)]).tolist()
+
+
+HAND_REACH = 4   # frames either side of a frame that its held ball reads: the hand ease
+#                  (scene.ball.HAND_SWITCH_FRAMES // 2; a test holds them together)
+
+
+def event_window(start: np.ndarray, k: int, f: int) -> tuple[int, int]:
+    """Clips [j0, j1] of a player (clip starts ``start``, n + 1 of them) whose plan entries
+    decide the held ball at frame ``f`` of clip k: the hand ease reads f +- HAND_REACH;
+    a seam moves the frames within ``STITCH_FRAMES`` of it (the Stitch), so clip k - 1 joins
+    when f is that close to clip k's start (and before it every clip short enough for the
+    Stitch to carry an earlier seam into its last frames, ``STITCH_FRAMES + 1`` or fewer),
+    clip k + 1 when f is that close to its end."""
+    from ..scene.stitch import STITCH_FRAMES
+    n = start.shape[0] - 1
+    j0 = j1 = k
+    if f - HAND_REACH < start[k] or f - start[k] <= STITCH_FRAMES:
+        j0 = max(0, min(k - 1, int(np.searchsorted(start, f - HAND_REACH, side="right")) - 1))
+        while j0 > 0 and start[j0 + 1] - start[j0] <= STITCH_FRAMES + 1:
+            j0 -= 1
+    if f + HAND_REACH >= start[k + 1] or start[k + 1] - 1 - f <= STITCH_FRAMES:
+        j1 = min(n - 1, max(k, int(np.searchsorted(start, f + HAND_REACH, side="right")) - 1) + 1)
+    return j0, j1
+
+
+def event_ball(features, st, k: int) -> np.ndarray:
+    """The ball ``(3,)`` in the hands at clip k's event (a pass's release or catch) exactly
+    as the finished plan's ``ball`` row will show it: ``scene.ball.held_ball`` on the clips
+    around the event (:func:`event_window`), written as the plan writes them (rounded
+    alike), so the sampler's pass timing and ``synthesis.check`` on the plan see the same
+    distance. Cached on the state (states are never changed)."""
+    key = ("ball", k)
+    if key in st.memo:
+        return st.memo[key]
+    from ..scene.ball import held_ball
+    f = int(st.inst.event_frame[k])
+    j0, j1 = event_window(st.inst.start, k, f)
+    first = int(st.inst.start[j0])
+    count = int(st.inst.start[j1 + 1]) - first
+    entry = {"id": "window",
+             "clips": clip_rows(features.library.clips, st, range(j0, j1 + 1), shift=first),
+             "root_path": root_rows(st.inst.path, first, count)}
+    ball = held_ball(features.library, entry, count, [f - first], features.clip_lookup,
+                     features.clip_headings)[0]
+    out = st.memo[key] = np.array([_r(v) for v in ball])
+    return out
+
+
 def build_plan(problem, features, players, *, seed: int, library_ref: str, terms: dict,
                neg_log_p: float, violations: list[dict], feasible: bool, weights: dict,
                tolerances: dict, grammar_name: str, library,
@@ -38,21 +108,8 @@ def build_plan(problem, features, players, *, seed: int, library_ref: str, terms
     out_players = []
     events = []
     for spec, st in zip(problem.players, players):
-        clips = []
-        for k, c in enumerate(st.clips):
-            clip = lib_clips[int(c)]
-            s, e = int(st.inst.start[k]), int(st.inst.start[k + 1]) - 1
-            place = st.inst.place[k]
-            clips.append({"clip_id": clip.clip_id, "terminal": st.tokens[k],
-                          "start_frame": s, "end_frame": e,
-                          "source": clip.source, "source_start": int(clip.start),
-                          "source_end": int(clip.end),
-                          "x": _r(place[0]), "y": _r(place[1]),
-                          "heading_deg": _r(math.degrees(place[2]), 3)})
-        path = st.inst.path
-        if path.shape[0] < frame_count:
-            path = np.concatenate([path, np.repeat(path[-1:], frame_count - path.shape[0], 0)])
-        root_path = [[_r(p[0]), _r(p[1]), _r(math.degrees(p[2]), 3)] for p in path[:frame_count]]
+        clips = clip_rows(lib_clips, st, range(st.n))
+        root_path = root_rows(st.inst.path, 0, frame_count)
         out_players.append({"id": spec.id, "team": spec.team,
                             "start_symbol": spec.start_symbol,
                             "role_pattern": spec.pattern_text,

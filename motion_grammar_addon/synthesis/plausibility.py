@@ -19,14 +19,13 @@ import numpy as np
 
 from .features import LibraryFeatures
 from .geometry import polyline_project, segment_distance, wrap
-from .check import flight_window
+from .check import flight_error, flight_window
+from .plan import event_ball
 from .problem import RIM_XY, Problem
 from .state import PlayerState
 from .timing import element_span, problem_pace
 from .violations import Tolerances, Violation
 from .weights import Weights
-
-BALL_MARGIN = 0.15   # m: what the stitch near seams may move the hands by
 
 Blame = tuple[int, int, int, float]   # (player, first clip, end clip, amount spread evenly)
 
@@ -283,13 +282,13 @@ class PassFactor:
         tr, tc = int(sp.inst.event_frame[kp]), int(sr.inst.event_frame[kr])
         pr, pc = sp.inst.event_pose[kp], sr.inst.event_pose[kr]
         d = float(np.hypot(pc[0] - pr[0], pc[1] - pr[1]))
-        # the ball flies hand to hand: the window is that of synthesis.check on the ball
-        # path, for the distance between the balls in the passer's and receiver's hands
-        ball_d = float(np.linalg.norm(ctx.features.ball_at(sp.clips[kp], pr)
-                                      - ctx.features.ball_at(sr.clips[kr], pc)))
-        lo, hi = flight_window(ball_d, fps, tol, margin=BALL_MARGIN)
+        # the ball flies hand to hand: the distance between the plan's ball rows at the
+        # release and the catch, tested as synthesis.check tests the finished plan
+        ball_d = float(np.linalg.norm(event_ball(ctx.features, sr, kr)
+                                      - event_ball(ctx.features, sp, kp)))
+        lo, hi = flight_window(ball_d, fps, tol)
         dt = tc - tr
-        err = max(lo - dt, dt - hi, 0.0)
+        err = flight_error(ball_d, dt, fps, tol)
         ang = abs(float(wrap(math.atan2(pc[1] - pr[1], pc[0] - pr[0]) - pr[2])))
         e_s = rule(err, w.c_synch, 0.0, w.barrier)
         e_d = rule(ang, w.c_dir, math.radians(tol.pass_facing_deg), w.barrier)

@@ -287,7 +287,7 @@ def wait_for_passes(ctx, grammar, players: list, reused_ids, rng) -> None:
     (bootstrap strings are the shortest valid ones, so a first pass was usually caught
     before it was thrown)."""
     from .check import flight_window
-    from .plausibility import BALL_MARGIN
+    from .plan import event_ball
     feats, fps, tol = ctx.features, ctx.features.fps, ctx.tol
     problem = ctx.problem
 
@@ -296,9 +296,8 @@ def wait_for_passes(ctx, grammar, players: list, reused_ids, rng) -> None:
         kp, kr = int(sp.anchor_tok[link.passer_anchor]), int(sr.anchor_tok[link.receiver_anchor])
         if kp < 0 or kr < 0:
             return None
-        d = float(np.linalg.norm(feats.ball_at(sp.clips[kp], sp.inst.event_pose[kp])
-                                 - feats.ball_at(sr.clips[kr], sr.inst.event_pose[kr])))
-        lo, hi = flight_window(d, fps, tol, margin=BALL_MARGIN)
+        d = float(np.linalg.norm(event_ball(feats, sr, kr) - event_ball(feats, sp, kp)))
+        lo, hi = flight_window(d, fps, tol)
         return kp, kr, int(sp.inst.event_frame[kp]), int(sr.inst.event_frame[kr]), lo, hi
 
     def screen_frames(link):

@@ -91,16 +91,7 @@ def test_there_are_five_on_five_sets():
     assert len(FIVE_ON_FIVE) >= 4, FIVE_ON_FIVE
 
 
-# Known misses (issue 13, seen on an idle machine in a fresh-clone CI run, and within seconds, so
-# not a time limit): the sampler's own pass timing accepts the scene, but the finished plan's ball
-# path has one pass just outside the speed band (passing_drills seed 0: 14.09 m/s against 14;
-# weave_pass seed 3: 3.93 m/s against 4), so the plan says infeasible. They stay in the matrix,
-# marked, so the day they pass is seen; the other cases must hold.
-KNOWN_MISSES = {("passing_drills", 0), ("weave_pass", 3)}
-CASES = [pytest.param(name, seed, marks=pytest.mark.xfail(
-             reason="issue 13: one pass ends just outside the ball-speed band", strict=False))
-         if (name, seed) in KNOWN_MISSES else (name, seed)
-         for name in FIVE_ON_FIVE + THREE_ON_THREE for seed in (0, 3)]
+CASES = [(name, seed) for name in FIVE_ON_FIVE + THREE_ON_THREE for seed in (0, 3)]
 
 
 @pytest.mark.parametrize("name, seed", CASES)
