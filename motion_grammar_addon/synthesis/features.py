@@ -191,9 +191,11 @@ class LibraryFeatures:
         self.body_extrap = 2.0 * self.body[last] - self.body[np.maximum(last - 1, self.offset)]
         self.seam_share = seam_weights(length)
         # for the ball at a pass's release and catch (synthesis.plan.event_ball): clip ids to
-        # indices, and each clip's hip headings as scene.poses computes them (filled on use)
+        # indices, each clip's hip headings as scene.poses computes them, each clip's own held
+        # ball (local_balls; caches filled on use)
         self.clip_lookup = {cid: i for i, cid in enumerate(self.clip_ids)}
         self.clip_headings: dict[int, np.ndarray] = {}
+        self._local_balls: dict[int, np.ndarray] = {}
         self.advance = advance
         self.length = length
         self.event = event
@@ -221,6 +223,25 @@ class LibraryFeatures:
         except KeyError:
             raise SynthesisError(f"the library has no clip of terminal '{terminal}'",
                                  hint="add labelled clips of it or change the diagram") from None
+
+    def local_balls(self, clip: int) -> np.ndarray:
+        """``(length, 3)``: the ball in the hands at every frame of ``clip`` played alone,
+        its first root sample at the origin facing +x (``scene.ball.held_ball``); placed by
+        a clip's placement it is the scene's held ball wherever no seam or neighbouring
+        clip reaches (``plan.event_window``). Computed on first use and kept."""
+        out = self._local_balls.get(clip)
+        if out is None:
+            from ..scene.ball import held_ball
+            lp = self.local_paths[clip]
+            n = int(self.length[clip])
+            c = self.library.clips[clip]
+            entry = {"id": "clip", "root_path": np.column_stack([lp[:, :2],
+                                                                 np.degrees(lp[:, 2])]),
+                     "clips": [{"clip_id": c.clip_id, "terminal": c.terminal, "start_frame": 0,
+                                "end_frame": n - 1, "x": 0.0, "y": 0.0, "heading_deg": 0.0}]}
+            out = self._local_balls[clip] = held_ball(self.library, entry, n, np.arange(n),
+                                                      self.clip_lookup, self.clip_headings)
+        return out
 
     def has(self, terminal: str) -> bool:
         return terminal in self.tables

@@ -25,26 +25,30 @@ def _r(x: float, nd: int = 4) -> float:
     return round(float(x), nd)
 
 
-def clip_rows(lib_clips, st, ks, shift: int = 0) -> list[dict]:
-    """plan@1 ``clips`` rows of the state's clips ``ks`` (scene frames moved by -``shift``)."""
+def clip_rows(lib_clips, st, ks, shift: int = 0, exact: bool = False) -> list[dict]:
+    """plan@1 ``clips`` rows of the state's clips ``ks`` (scene frames moved by -``shift``);
+    ``exact``: placements not rounded (the in-memory plan the ball is evaluated on)."""
     out = []
     for k in ks:
         clip = lib_clips[int(st.clips[k])]
         s, e = int(st.inst.start[k]) - shift, int(st.inst.start[k + 1]) - 1 - shift
         place = st.inst.place[k]
+        x, y, h = float(place[0]), float(place[1]), math.degrees(place[2])
+        if not exact:
+            x, y, h = _r(x), _r(y), _r(h, 3)
         out.append({"clip_id": clip.clip_id, "terminal": st.tokens[k],
                     "start_frame": s, "end_frame": e,
                     "source": clip.source, "source_start": int(clip.start),
-                    "source_end": int(clip.end),
-                    "x": _r(place[0]), "y": _r(place[1]),
-                    "heading_deg": _r(math.degrees(place[2]), 3)})
+                    "source_end": int(clip.end), "x": x, "y": y, "heading_deg": h})
     return out
 
 
-def root_rows(path: np.ndarray, first: int, count: int) -> list[list[float]]:
+def root_rows(path: np.ndarray, first: int, count: int, exact: bool = False):
     """plan@1 ``root_path`` rows of scene frames ``first .. first + count - 1`` (the last
-    frame of ``path`` held beyond its end)."""
+    frame of ``path`` held beyond its end); ``exact``: an unrounded array."""
     rows = path[np.minimum(np.arange(first, first + count), path.shape[0] - 1)]
+    if exact:
+        return np.column_stack([rows[:, :2], np.degrees(rows[:, 2])])
     return np.column_stack([np.round(rows[:, :2], 4),
                             np.round(np.degrees(rows[:, 2]), 3)]).tolist()
 
@@ -73,34 +77,47 @@ def event_window(start: np.ndarray, k: int, f: int) -> tuple[int, int]:
 
 
 def event_ball(features, st, k: int) -> np.ndarray:
-    """The ball ``(3,)`` in the hands at clip k's event (a pass's release or catch) exactly
-    as the finished plan's ``ball`` row will show it: ``scene.ball.held_ball`` on the clips
-    around the event (:func:`event_window`), written as the plan writes them (rounded
-    alike), so the sampler's pass timing and ``synthesis.check`` on the plan see the same
-    distance. Cached on the state (states are never changed)."""
+    """The ball ``(3,)`` in the hands at clip k's event (a pass's release or catch) as the
+    finished plan's ``ball`` row will show it: ``scene.ball.held_ball`` on the clips around
+    the event (:func:`event_window`), rounded as the plan writes it, so the sampler's pass
+    timing and ``synthesis.check`` on the plan see the same distance. The plan's ball is
+    evaluated on the unrounded plan (``build_plan(exact=True)``): then a frame no seam and
+    no neighbour's hand reaches holds the clip's own ball placed rigidly
+    (``LibraryFeatures.local_balls``), the same number to the last bits, which rounding to
+    the plan's 0.1 mm does not see. Cached on the state (states are never changed)."""
     key = ("ball", k)
     if key in st.memo:
         return st.memo[key]
-    from ..scene.ball import held_ball
     f = int(st.inst.event_frame[k])
     j0, j1 = event_window(st.inst.start, k, f)
-    first = int(st.inst.start[j0])
-    count = int(st.inst.start[j1 + 1]) - first
-    entry = {"id": "window",
-             "clips": clip_rows(features.library.clips, st, range(j0, j1 + 1), shift=first),
-             "root_path": root_rows(st.inst.path, first, count)}
-    ball = held_ball(features.library, entry, count, [f - first], features.clip_lookup,
-                     features.clip_headings)[0]
+    if j0 == j1 == k:
+        local = features.local_balls(int(st.clips[k]))[f - int(st.inst.start[k])]
+        x, y, h = st.inst.place[k]
+        c, s = math.cos(h), math.sin(h)
+        ball = (x + c * local[0] - s * local[1], y + s * local[0] + c * local[1], local[2])
+    else:
+        from ..scene.ball import held_ball
+        first = int(st.inst.start[j0])
+        count = int(st.inst.start[j1 + 1]) - first
+        entry = {"id": "window",
+                 "clips": clip_rows(features.library.clips, st, range(j0, j1 + 1),
+                                    shift=first, exact=True),
+                 "root_path": root_rows(st.inst.path, first, count, exact=True)}
+        ball = held_ball(features.library, entry, count, [f - first], features.clip_lookup,
+                         features.clip_headings)[0]
     out = st.memo[key] = np.array([_r(v) for v in ball])
     return out
 
 
 def build_plan(problem, features, players, *, seed: int, library_ref: str, terms: dict,
                neg_log_p: float, violations: list[dict], feasible: bool, weights: dict,
-               tolerances: dict, grammar_name: str, library,
-               frame_count: int | None = None) -> dict:
+               tolerances: dict, grammar_name: str,
+               frame_count: int | None = None, exact: bool = False) -> dict:
     """The plan of ``players``' scene, ``frame_count`` frames long (default: the longest
-    player; clips running past it are cut there), with its ball path."""
+    player; clips running past it are cut there), without its ``ball``: the caller
+    evaluates the plan once (``scene.evaluate.evaluate_plan``) and writes the ball of that
+    evaluation with :func:`set_ball`. ``exact``: placements and root paths unrounded (the
+    in-memory twin of the file the ball is evaluated on, :func:`event_ball`)."""
     fps = features.fps
     if frame_count is None:
         frame_count = max([st.inst.num_frames for st in players] + [1])
@@ -108,8 +125,8 @@ def build_plan(problem, features, players, *, seed: int, library_ref: str, terms
     out_players = []
     events = []
     for spec, st in zip(problem.players, players):
-        clips = clip_rows(lib_clips, st, range(st.n))
-        root_path = root_rows(st.inst.path, 0, frame_count)
+        clips = clip_rows(lib_clips, st, range(st.n), exact=exact)
+        root_path = root_rows(st.inst.path, 0, frame_count, exact=exact)
         out_players.append({"id": spec.id, "team": spec.team,
                             "start_symbol": spec.start_symbol,
                             "role_pattern": spec.pattern_text,
@@ -144,9 +161,14 @@ def build_plan(problem, features, players, *, seed: int, library_ref: str, terms
             "feasible": bool(feasible), "violations": violations,
             "tolerances": tolerances, "weights": weights,
             "players": out_players, "events": events}
-    from ..scene.ball import ball_path
-    plan["ball"] = [[_r(v) for v in row] for row in ball_path(plan, library)]
     return plan
+
+
+def set_ball(plan: dict, ball: np.ndarray) -> np.ndarray:
+    """Write the ball path ``(F, 3)`` into ``plan`` as plan@1 rows (rounded); returns
+    the rows as an array, the numbers a reader of the plan file gets."""
+    plan["ball"] = [[_r(v) for v in row] for row in ball]
+    return np.asarray(plan["ball"], dtype=np.float64)
 
 
 def write_plan(plan: dict, path: Path | str) -> Path:

@@ -21,10 +21,12 @@ import numpy as np
 
 from ..errors import SynthesisError
 from ..cancel import CancelToken
+from ..scene.evaluate import SceneMotion, evaluate_plan
+from ..scene.poses import player_motions
 from .check import check_plan
 from .features import LibraryFeatures
 from .mcmc import Chain, SceneEval, fill_clips, list_terminals
-from .plan import build_plan, init_structures, read_plan
+from .plan import build_plan, init_structures, read_plan, set_ball
 from .plausibility import Context, build_factors, scene_end
 from .problem import Problem, compile_problem
 from .state import make_player_state, map_anchors
@@ -45,6 +47,7 @@ class SynthesisResult:
     seconds: float
     neg_log_p: float
     stats: dict = field(default_factory=dict)
+    scene: SceneMotion | None = None   # the plan evaluated once (poses, ball, events)
 
     def summary(self) -> dict:
         return {"feasible": self.feasible, "violations": self.violations,
@@ -420,7 +423,8 @@ def synthesize(diagram, library, grammar="basketball", *, seed: int = 0,
                tolerances: Tolerances | None = None, processes: bool | None = None,
                until_feasible: bool = True,
                extra_factors: Callable[[Problem], list] | None = None,
-               gaits: dict[int, str] | None = None) -> SynthesisResult:
+               gaits: dict[int, str] | None = None,
+               max_rounds: int | None = None) -> SynthesisResult:
     """Multi-level MCMC with parallel tempering (see the module docstring).
 
     ``chains`` defaults to the number of cores, at most 4 (one process per chain).
@@ -428,7 +432,9 @@ def synthesize(diagram, library, grammar="basketball", *, seed: int = 0,
     ``extra_factors(problem)`` returns more factors (the :class:`Factor` protocol) to add
     beside chapter 3's, e.g. chapter 5's word factor for scripts; ``gaits`` maps a move
     element to the locomotion its verb asks for ("walk" or "run"), which the start uses
-    instead of running every long path."""
+    instead of running every long path. ``max_rounds`` stops sampling after that many
+    rounds (warm-up included) whatever the clock says: a seeded run with a round budget
+    and no binding time limit is the same on any machine under any load (tests use it)."""
     # Over 80 lines on purpose: the documented order of a run (resolve, analyse, warm-up,
     # tempering, polish, plan) with its stop rules side by side; seeded plans must stay bit-
     # identical.
@@ -479,6 +485,9 @@ def synthesize(diagram, library, grammar="basketball", *, seed: int = 0,
             break
         if time.perf_counter() - started > time_limit:
             break
+        if max_rounds is not None and warm_rounds >= max_rounds:
+            break
+    out_of_rounds = max_rounds is not None and warm_rounds >= max_rounds
     if cold.best_key[0] == 0 and until_feasible:
         if not reused and not (cancel is not None and cancel.cancelled):   # a short polish
             cold.run(2, should_stop=(lambda: cancel is not None and cancel.cancelled))
@@ -486,12 +495,13 @@ def synthesize(diagram, library, grammar="basketball", *, seed: int = 0,
         stats = {"rounds": warm_rounds, "iterations": cold.stats.qi_proposed,
                  "acceptance": [cold.stats.acceptance()], "stopped_by": "feasible",
                  "history": history}
-    elif (cancel is not None and cancel.cancelled) or time.perf_counter() - started > time_limit:
+    elif ((cancel is not None and cancel.cancelled) or out_of_rounds
+          or time.perf_counter() - started > time_limit):
         best_players, best_key = cold.best_players, cold.best_key
         stats = {"rounds": warm_rounds, "iterations": cold.stats.qi_proposed,
                  "acceptance": [cold.stats.acceptance()], "history": history,
                  "stopped_by": "cancelled" if cancel is not None and cancel.cancelled
-                 else "time limit"}
+                 else "rounds" if out_of_rounds else "time limit"}
     else:
         rep = list_terminals(grammar, feats)
 
@@ -500,7 +510,8 @@ def synthesize(diagram, library, grammar="basketball", *, seed: int = 0,
         res = run_tempering(ctx, grammar, factors, players, seed=seed, chains=max(1, chains),
                             time_limit=time_limit, started=started, cancel=cancel,
                             progress=progress, first=cold, processes=processes,
-                            polish_rounds=2 if until_feasible else 10 ** 9, fresh=fresh)
+                            polish_rounds=2 if until_feasible else 10 ** 9, fresh=fresh,
+                            max_rounds=None if max_rounds is None else max_rounds - warm_rounds)
         best_players, best_key = res.best_players, res.best_key
         stats = {"rounds": res.rounds + warm_rounds,
                  "iterations": res.iterations + cold.stats.qi_proposed,
@@ -529,8 +540,16 @@ def synthesize(diagram, library, grammar="basketball", *, seed: int = 0,
     plan = build_plan(problem, feats, best_players, seed=seed, library_ref=library_ref,
                       terms=final.term_totals(), neg_log_p=final.energy, violations=table,
                       feasible=not table, weights=weights.to_dict(), tolerances=tol.to_dict(),
-                      grammar_name=getattr(grammar, "name", "grammar"), library=library,
+                      grammar_name=getattr(grammar, "name", "grammar"),
                       frame_count=frame_count)
+    # the finished plan evaluated once: every player's stitched, foot-locked motion and the
+    # ball path on those motions, the record the Blender side writes (result.scene)
+    # (on the unrounded twin of the plan: the poses the sampler timed the passes on)
+    exact = build_plan(problem, feats, best_players, seed=seed, library_ref=library_ref,
+                       terms={}, neg_log_p=0.0, violations=[], feasible=False, weights={},
+                       tolerances={}, grammar_name="", frame_count=frame_count, exact=True)
+    scene = evaluate_plan(plan, library, players=player_motions(exact, library))
+    scene.ball = set_ball(plan, scene.ball)
     # feasible is decided on the finished plan: the sampler's rules plus what the scene
     # shows frame by frame (players moving, the ball's path), the numbers a user sees
     seen = {(v["rule"], v["player"]) for v in table}
@@ -546,4 +565,4 @@ def synthesize(diagram, library, grammar="basketball", *, seed: int = 0,
     stats["reused_players"] = reused
     return SynthesisResult(plan=plan, violations=table, feasible=feasible,
                            seconds=time.perf_counter() - started, neg_log_p=final.energy,
-                           stats=stats)
+                           stats=stats, scene=scene)

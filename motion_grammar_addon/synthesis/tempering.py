@@ -154,9 +154,11 @@ def run_tempering(ctx, grammar, factors, players, *, seed: int, chains: int,
                   progress: ProgressFn | None = None,
                   round_outer: int = 3, inner: int = 20, polish_rounds: int = 2,
                   first: Chain | None = None, processes: bool | None = None,
-                  fresh=None, restart_after: int = 12) -> TemperingResult:
+                  fresh=None, restart_after: int = 12,
+                  max_rounds: int | None = None) -> TemperingResult:
     """Run the ladder until a feasible scene has been polished ``polish_rounds`` rounds, the
-    time limit passes, or ``cancel`` fires. ``first`` is an already-running cold chain.
+    time limit passes, ``max_rounds`` rounds have run (a budget that does not depend on the
+    machine's load), or ``cancel`` fires. ``first`` is an already-running cold chain.
 
     ``fresh(rng) -> players`` makes a new bootstrapped start: when the best sample has not
     improved for ``restart_after`` rounds, the hottest chain restarts from one (a search
@@ -267,6 +269,9 @@ def run_tempering(ctx, grammar, factors, players, *, seed: int, chains: int,
                 stopped_by = "cancelled"
                 break
             if elapsed >= time_limit:
+                break
+            if max_rounds is not None and rounds >= max_rounds:
+                stopped_by = "rounds"
                 break
         return TemperingResult(
             best_players=best_players, best_key=best_key, rounds=rounds,

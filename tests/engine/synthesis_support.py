@@ -8,6 +8,11 @@ import pytest
 from motion_grammar_addon.synthesis.proposals import clip_distribution
 from motion_grammar_addon.synthesis.state import with_clips
 
+# Feasibility tests give the sampler a budget of rounds, not seconds: a seeded run with a
+# round budget is the same scene on an idle machine and under load (a time limit only
+# guards against a hang). 60 rounds is several times what the shipped plays need.
+BUDGET = dict(time_limit=900.0, max_rounds=60)
+
 
 def assert_q_i_exact(ctx, players, *, seed: int = 0, min_checked: int = 10) -> None:
     """Q_I's guided clip distribution at every slot k depends only on what a clip swap at k

@@ -17,7 +17,10 @@ from motion_grammar_addon.scene.ball import HAND_SWITCH_FRAMES
 from motion_grammar_addon.scene.stitch import STITCH_FRAMES
 from motion_grammar_addon.synthesis.check import check_plan, flight_error, flight_window
 from motion_grammar_addon.synthesis.mcmc import list_terminals
-from motion_grammar_addon.synthesis.plan import HAND_REACH, build_plan, event_ball, event_window
+from motion_grammar_addon.scene.evaluate import evaluate_plan
+from motion_grammar_addon.scene.poses import player_motions
+from motion_grammar_addon.synthesis.plan import (HAND_REACH, build_plan, event_ball,
+                                                 event_window, set_ball)
 from motion_grammar_addon.synthesis.plausibility import Context, PassFactor, scene_end
 from motion_grammar_addon.synthesis.problem import compile_problem
 from motion_grammar_addon.synthesis.run import initial_players, library_features
@@ -42,11 +45,13 @@ def _start_scene(name: str, seed: int, features, grammar):
     ctx = Context(problem=problem, features=features, weights=Weights(), tol=Tolerances())
     players, _ = initial_players(ctx, grammar, np.random.default_rng(seed), None,
                                  rep=list_terminals(grammar, features))
-    plan = build_plan(problem, features, players, seed=seed, library_ref="library", terms={},
-                      neg_log_p=0.0, violations=[], feasible=True, weights={},
-                      tolerances=Tolerances().to_dict(), grammar_name="basketball",
-                      library=features.library,
-                      frame_count=scene_end(problem, players, features.fps))
+    kw = dict(seed=seed, library_ref="library", terms={}, neg_log_p=0.0, violations=[],
+              feasible=True, weights={}, tolerances=Tolerances().to_dict(),
+              grammar_name="basketball", frame_count=scene_end(problem, players, features.fps))
+    plan = build_plan(problem, features, players, **kw)
+    exact = build_plan(problem, features, players, exact=True, **kw)
+    motions = player_motions(exact, features.library)       # as synthesize evaluates it
+    set_ball(plan, evaluate_plan(plan, features.library, players=motions).ball)
     return ctx, players, plan
 
 

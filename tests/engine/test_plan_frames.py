@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from synthesis_support import BUDGET
 from motion_grammar_addon.synthesis import read_plan, synthesize, write_plan
 from motion_grammar_addon.synthesis.check import check_plan as engine_check
 
@@ -82,7 +83,7 @@ def frame_problems(plan: dict) -> list[str]:
 def _plan(name: str, seed: int, sample_library, grammar, tmp_path: Path,
           feasible: bool = True) -> dict:
     res = synthesize(PLAYS / f"{name}.json", sample_library, grammar, seed=seed,
-                     time_limit=40.0, chains=2)
+                     chains=2, **BUDGET)
     assert res.feasible or not feasible, f"{name} seed {seed}: {res.violations}"
     return read_plan(write_plan(res.plan, tmp_path / f"{name}_{seed}.plan.json"))
 

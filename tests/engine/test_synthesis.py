@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from synthesis_support import BUDGET
 from motion_grammar_addon.errors import DiagramError
 from motion_grammar_addon.library import default_library_path
 from motion_grammar_addon.synthesis import CancelToken, read_plan, synthesize, write_plan
@@ -153,7 +154,7 @@ def check_plan(plan: dict) -> list[str]:
 
 @pytest.mark.parametrize("name", PLAY_NAMES)
 def test_each_play_reaches_a_scene_without_violations(name, sample_library, grammar, tmp_path):
-    res = synthesize(PLAYS / f"{name}.json", sample_library, grammar, seed=1, time_limit=25.0,
+    res = synthesize(PLAYS / f"{name}.json", sample_library, grammar, seed=1, **BUDGET,
                      chains=2)
     assert res.feasible, f"{name}: {res.violations}"
     assert res.violations == []
@@ -189,22 +190,23 @@ def _edited(diagram: dict, dx: float) -> dict:
 
 def test_incremental_update_is_faster_and_feasible(sample_library, grammar):
     base = json.loads((PLAYS / "screen.json").read_text())
-    first = synthesize(base, sample_library, grammar, seed=1, time_limit=25, chains=2)
+    first = synthesize(base, sample_library, grammar, seed=1, chains=2, **BUDGET)
     assert first.feasible
     edited = _edited(base, 0.3)
-    scratch = synthesize(edited, sample_library, grammar, seed=4, time_limit=25, chains=2)
-    inc = synthesize(edited, sample_library, grammar, seed=4, time_limit=25, chains=2, init=first.plan)
+    scratch = synthesize(edited, sample_library, grammar, seed=4, chains=2, **BUDGET)
+    inc = synthesize(edited, sample_library, grammar, seed=4, chains=2, init=first.plan,
+                     **BUDGET)
     assert inc.feasible, inc.violations
     assert check_plan(inc.plan) == []
     assert inc.stats["reused_players"] == len(base["players"])
-    assert inc.stats["sampling_seconds"] < scratch.stats["sampling_seconds"]
+    assert inc.stats["rounds"] < scratch.stats["rounds"]
     assert inc.plan["players"][0]["root_path"][0][0] == pytest.approx(
         edited["players"][0]["at"][0], abs=1e-3)
 
 
 def test_seeded_runs_reproduce(sample_library, grammar):
-    a = synthesize(PLAYS / "backdoor.json", sample_library, grammar, seed=7, time_limit=20, chains=2)
-    b = synthesize(PLAYS / "backdoor.json", sample_library, grammar, seed=7, time_limit=20, chains=2)
+    a = synthesize(PLAYS / "backdoor.json", sample_library, grammar, seed=7, chains=2, **BUDGET)
+    b = synthesize(PLAYS / "backdoor.json", sample_library, grammar, seed=7, chains=2, **BUDGET)
     assert a.feasible and b.feasible
     strip = lambda plan: [(p["action_string"], [c["clip_id"] for c in p["clips"]])
                           for p in plan["players"]]

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from synthesis_support import BUDGET
 from motion_grammar_addon.grammar import load_grammar
 from motion_grammar_addon.motion.fk import pose_kinematics as forward_positions
 from motion_grammar_addon.scene.poses import place_clip, player_motions
@@ -194,7 +195,7 @@ def test_synthesised_play_has_no_torso_interpenetration(name, seed, sample_libra
     come closer than the body radius (less the proxy's slack), except the screener and the
     screened defender around the screen."""
     grammar = load_grammar("basketball")
-    res = synthesize(PLAYS / f"{name}.json", sample_library, grammar, seed=seed, time_limit=25.0,
+    res = synthesize(PLAYS / f"{name}.json", sample_library, grammar, seed=seed, **BUDGET,
                      chains=2)
     assert res.feasible, res.violations
     tol = Tolerances()

@@ -26,7 +26,7 @@ from motion_grammar_addon.synthesis.timing import (SHORTFALL_SLACK, element_span
                                                    locomotion_pace, order_window)
 from motion_grammar_addon.synthesis.violations import Tolerances
 from motion_grammar_addon.tactics import analyse, load_diagram
-from synthesis_support import assert_q_i_exact
+from synthesis_support import BUDGET, assert_q_i_exact
 
 PLAYS = Path(__file__).resolve().parents[2] / "motion_grammar_addon" / "data" / "plays"
 
@@ -202,7 +202,7 @@ def test_double_team_is_feasible_within_the_default_budget(seed, sample_library,
     these seeds took 64+ (seed 0, still infeasible at 40 s) and 53 rounds before the fix
     and now take 18 and 12 (two of them the polish after the first feasible scene)."""
     res = synthesize(PLAYS / "double_team.json", sample_library, grammar, seed=seed,
-                     time_limit=60.0, chains=4)
+                     chains=4, **BUDGET)
     assert res.feasible, res.violations
     assert res.stats["rounds"] <= 24
 
