@@ -345,6 +345,28 @@ def _catch_of(release: dict, events: list[dict]) -> dict | None:
     return None
 
 
+def _catch_frame(release: dict, events: list[dict], held, p0: np.ndarray, fps: float,
+                 frame_count: int) -> tuple[str, int]:
+    """(receiver, frame the ball reaches its hands) of a pass released at ``p0``: the plan's
+    catch, or for an infeasible sample (which the plan check reports) one the ball can
+    still fly to: no catch at all, a plain pass speed; a catch too early, MIN_FLIGHT."""
+    fr = int(release["frame"])
+    thrower = release.get("from", release.get("player"))
+    catch = _catch_of(release, events)
+    receiver = release.get("to") if catch is None else catch.get("to", catch.get("player"))
+    if catch is None:
+        dist = float(np.linalg.norm(held(receiver)[fr, :2] - p0[:2]))
+        fc = fr + max(MIN_FLIGHT, int(round(fps * dist / UNCAUGHT_PASS_SPEED)))
+        log.warning("pass %s->%s at frame %d has no catch in the plan", thrower, receiver, fr)
+    else:
+        fc = int(catch["frame"])
+    if fc < fr + MIN_FLIGHT:
+        log.info("pass %s->%s: catch %d before release %d + %d", thrower, receiver, fc, fr,
+                 MIN_FLIGHT)
+        fc = fr + MIN_FLIGHT
+    return receiver, min(fc, frame_count - 1)
+
+
 def ball_path(plan: dict, library, motions: dict[str, PlayerMotion] | None = None) -> np.ndarray:
     """Ball centre (F, 3) for every scene frame of ``plan`` (court frame, metres)."""
     frame_count = int(plan["frame_count"])
@@ -401,23 +423,7 @@ def ball_path(plan: dict, library, motions: dict[str, PlayerMotion] | None = Non
             out[fr:] = shot_path(p0, frame_count - fr, fps)
             holder, t = None, fr + 1
             continue
-        catch = _catch_of(e, events)
-        receiver = e.get("to") if catch is None else catch.get("to", catch.get("player"))
-        if catch is None:
-            # an infeasible sample without the receiver's catch (the plan check reports
-            # it): the ball still goes to the receiver, at a plain pass speed
-            dist = float(np.linalg.norm(held(receiver)[fr, :2] - p0[:2]))
-            fc = fr + max(MIN_FLIGHT, int(round(fps * dist / UNCAUGHT_PASS_SPEED)))
-            log.warning("pass %s->%s at frame %d has no catch in the plan", thrower,
-                        receiver, fr)
-        else:
-            fc = int(catch["frame"])
-        if fc < fr + MIN_FLIGHT:
-            # an infeasible plan (the check reports it); the ball still flies
-            log.info("pass %s->%s: catch %d before release %d + %d", thrower, receiver, fc, fr,
-                     MIN_FLIGHT)
-            fc = fr + MIN_FLIGHT
-        fc = min(fc, frame_count - 1)
+        receiver, fc = _catch_frame(e, events, held, p0, fps, frame_count)
         if fc > fr:
             out[fr:fc + 1] = _flight(p0, held(receiver)[fc], fc - fr, fps)
         holder, t = receiver, fc + 1

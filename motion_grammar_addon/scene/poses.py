@@ -26,8 +26,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import MotionGrammarError
-from ..motion.facing import heading_angles
-from ..motion.fk import pose_kinematics
+from ..motion.facing import heading_angles, hip_joints
+from ..motion.fk import forward_kinematics, pose_kinematics, rest_positions
+from ..motion.motion import Motion
 from ..motion.rotations import quat_about_z, quat_mul, quat_nlerp
 from .footlock import lock_feet
 from .stitch import STITCH_FRAMES, stitch_rotations, stitch_vectors
@@ -113,8 +114,11 @@ def _clip_samples(library, clip_index: int, frames: int, joints: list[int] | Non
 
 
 def clip_headings(skeleton, root: np.ndarray, rot: np.ndarray) -> np.ndarray:
-    """Per-frame hip heading (radians) of clip samples as cut from the library."""
-    return heading_angles(skeleton, pose_kinematics(skeleton, root, rot))
+    """Per-frame hip heading (radians) of clip samples as cut from the library (forward
+    kinematics of the hips' chains only: the values a full run gives them)."""
+    hips = forward_kinematics(Motion(skeleton, root, rot, 30.0),
+                              joints=list(hip_joints(skeleton, rest_positions(skeleton))))
+    return heading_angles(skeleton, hips, pairs=[(0, 1)])
 
 
 def place_clip(skeleton, root: np.ndarray, rot: np.ndarray, x: float, y: float,

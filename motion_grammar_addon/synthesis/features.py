@@ -111,6 +111,43 @@ def seam_weights(length: np.ndarray, delta: int = STITCH_FRAMES) -> np.ndarray:
                     axis=1)
 
 
+def event_offset(clip) -> int:
+    """Frame of the clip's key event (:data:`EVENT_KEYS`: annotated, else a fraction of it)."""
+    keys, frac = EVENT_KEYS.get(clip.terminal, ((), 0.5))
+    off = next((int(clip.events[k]) for k in keys if k in clip.events), None)
+    if off is None:
+        off = int(round(frac * (clip.length - 1)))
+    return int(np.clip(off, 0, clip.length - 1))
+
+
+def _clip_arrays(clips, rows: np.ndarray):
+    """Per clip: local path (heading unwrapped), advance, length, event frame, event pose and
+    mid pose (the arrays :class:`LibraryFeatures` indexes)."""
+    n = len(clips)
+    local_paths: list[np.ndarray] = []
+    advance = np.zeros((n, 3))
+    length = np.zeros(n, dtype=np.int64)
+    event = np.zeros(n, dtype=np.int64)
+    event_pose = np.zeros((n, 3))
+    mid_pose = np.zeros((n, 3))
+    for i, clip in enumerate(clips):
+        lp = rows[clip.offset:clip.offset + clip.length].copy()
+        lp[:, 2] = np.unwrap(lp[:, 2])
+        local_paths.append(lp)
+        length[i] = clip.length
+        if clip.length >= 2:
+            vel = lp[-1] - lp[-2]
+            # one more frame at the end velocity (rotated by the end heading difference)
+            advance[i] = lp[-1] + vel
+            advance[i, 2] = lp[-1, 2] + vel[2]
+        else:
+            advance[i] = lp[-1]
+        event[i] = event_offset(clip)
+        event_pose[i] = lp[event[i]]
+        mid_pose[i] = lp[(clip.length - 1) // 2]
+    return local_paths, advance, length, event, event_pose, mid_pose
+
+
 @dataclass
 class TerminalTable:
     """Arrays over the clips of one terminal (row i = clip ``index[i]`` of the library)."""
@@ -142,38 +179,8 @@ class LibraryFeatures:
                                  hint="build one with 'library build'")
         self.clip_ids = [c.clip_id for c in clips]
         self.terminal_of = [c.terminal for c in clips]
-        rows = np.asarray(library.local_path_rows, dtype=np.float64)
-        self.local_paths: list[np.ndarray] = []
-        advance = np.zeros((n, 3))
-        length = np.zeros(n, dtype=np.int64)
-        event = np.zeros(n, dtype=np.int64)
-        event_pose = np.zeros((n, 3))
-        mid_pose = np.zeros((n, 3))
-        for i, clip in enumerate(clips):
-            lp = rows[clip.offset:clip.offset + clip.length].copy()
-            lp[:, 2] = np.unwrap(lp[:, 2])
-            self.local_paths.append(lp)
-            length[i] = clip.length
-            if clip.length >= 2:
-                vel = lp[-1] - lp[-2]
-                h = lp[-1, 2]
-                # one more frame at the end velocity (rotated by the end heading difference)
-                advance[i] = lp[-1] + vel
-                advance[i, 2] = h + vel[2]
-            else:
-                advance[i] = lp[-1]
-            keys, frac = EVENT_KEYS.get(clip.terminal, ((), 0.5))
-            off = None
-            for k in keys:
-                if k in clip.events:
-                    off = int(clip.events[k])
-                    break
-            if off is None:
-                off = int(round(frac * (clip.length - 1)))
-            off = int(np.clip(off, 0, clip.length - 1))
-            event[i] = off
-            event_pose[i] = lp[off]
-            mid_pose[i] = lp[(clip.length - 1) // 2]
+        self.local_paths, advance, length, event, event_pose, mid_pose = _clip_arrays(
+            clips, np.asarray(library.local_path_rows, dtype=np.float64))
         self.offset = np.cumsum(np.concatenate(([0], length[:-1])))
         self.path_rows = np.concatenate(self.local_paths)   # all local paths back to back
         # the body proxy of every row of path_rows (same order, see body_offsets) and the
@@ -192,10 +199,10 @@ class LibraryFeatures:
         self.seam_share = seam_weights(length)
         # for the ball at a pass's release and catch (synthesis.plan.event_ball): clip ids to
         # indices, each clip's hip headings as scene.poses computes them, each clip's own held
-        # ball (local_balls; caches filled on use)
+        # ball at its event (event_ball; caches filled on use)
         self.clip_lookup = {cid: i for i, cid in enumerate(self.clip_ids)}
         self.clip_headings: dict[int, np.ndarray] = {}
-        self._local_balls: dict[int, np.ndarray] = {}
+        self._event_balls: dict[int, np.ndarray] = {}
         self.advance = advance
         self.length = length
         self.event = event
@@ -224,12 +231,13 @@ class LibraryFeatures:
             raise SynthesisError(f"the library has no clip of terminal '{terminal}'",
                                  hint="add labelled clips of it or change the diagram") from None
 
-    def local_balls(self, clip: int) -> np.ndarray:
-        """``(length, 3)``: the ball in the hands at every frame of ``clip`` played alone,
-        its first root sample at the origin facing +x (``scene.ball.held_ball``); placed by
-        a clip's placement it is the scene's held ball wherever no seam or neighbouring
-        clip reaches (``plan.event_window``). Computed on first use and kept."""
-        out = self._local_balls.get(clip)
+    def event_ball(self, clip: int) -> np.ndarray:
+        """``(3,)``: the ball in the hands at ``clip``'s key event (:data:`EVENT_KEYS`), the
+        clip played alone with its first root sample at the origin facing +x
+        (``scene.ball.held_ball``); placed by a clip's placement it is the scene's held
+        ball there wherever no seam or neighbouring clip reaches (``plan.event_window``).
+        Computed on first use and kept."""
+        out = self._event_balls.get(clip)
         if out is None:
             from ..scene.ball import held_ball
             lp = self.local_paths[clip]
@@ -239,8 +247,9 @@ class LibraryFeatures:
                                                                  np.degrees(lp[:, 2])]),
                      "clips": [{"clip_id": c.clip_id, "terminal": c.terminal, "start_frame": 0,
                                 "end_frame": n - 1, "x": 0.0, "y": 0.0, "heading_deg": 0.0}]}
-            out = self._local_balls[clip] = held_ball(self.library, entry, n, np.arange(n),
-                                                      self.clip_lookup, self.clip_headings)
+            out = self._event_balls[clip] = held_ball(
+                self.library, entry, n, [int(self.event[clip])], self.clip_lookup,
+                self.clip_headings)[0]
         return out
 
     def has(self, terminal: str) -> bool:

@@ -83,7 +83,7 @@ def event_ball(features, st, k: int) -> np.ndarray:
     timing and ``synthesis.check`` on the plan see the same distance. The plan's ball is
     evaluated on the unrounded plan (``build_plan(exact=True)``): then a frame no seam and
     no neighbour's hand reaches holds the clip's own ball placed rigidly
-    (``LibraryFeatures.local_balls``), the same number to the last bits, which rounding to
+    (``LibraryFeatures.event_ball``), the same number to the last bits, which rounding to
     the plan's 0.1 mm does not see. Cached on the state (states are never changed)."""
     key = ("ball", k)
     if key in st.memo:
@@ -91,7 +91,7 @@ def event_ball(features, st, k: int) -> np.ndarray:
     f = int(st.inst.event_frame[k])
     j0, j1 = event_window(st.inst.start, k, f)
     if j0 == j1 == k:
-        local = features.local_balls(int(st.clips[k]))[f - int(st.inst.start[k])]
+        local = features.event_ball(int(st.clips[k]))       # f is the clip's event frame
         x, y, h = st.inst.place[k]
         c, s = math.cos(h), math.sin(h)
         ball = (x + c * local[0] - s * local[1], y + s * local[0] + c * local[1], local[2])

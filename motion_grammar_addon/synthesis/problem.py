@@ -157,8 +157,46 @@ def _polyline(points) -> tuple[np.ndarray, np.ndarray]:
     return pts, np.concatenate(([0.0], np.cumsum(seg)))
 
 
+def _start_heading(diagram, p, segments: list[Segment], anchors: list[Anchor]) -> float:
+    """Where a player faces at the start: as drawn, else (offense) where the play first takes
+    it (along its first path, at the first receiver, or at the passer of a first catch)
+    rather than blindly at the rim."""
+    heading = _default_facing(diagram, p)
+    if p.facing is None and p.team == "offense":
+        first = segments[0] if segments else None
+        if first is not None and first.path is not None and first.cum[-1] > 0.3:
+            d = first.path[min(1, len(first.path) - 1)] - first.path[0]
+            heading = math.atan2(d[1], d[0])
+        elif anchors and anchors[0].kind in ("pass", "catch"):
+            # at the first receiver, or (a receiver) at the passer: the ball
+            tx, ty = diagram.player(anchors[0].partner).at
+            heading = math.atan2(ty - p.at[1], tx - p.at[0])
+    return heading
+
+
+def _links(players: list[PlayerSpec], index: dict[str, int]):
+    """(passes, screens, shots) between the players' anchors."""
+    passes, screens, shots = [], [], []
+    for spec in players:
+        for k, a in enumerate(spec.anchors):
+            if a.kind == "pass":
+                r = players[index[a.partner]]
+                rk = next(j for j, b in enumerate(r.anchors) if b.element == a.element)
+                passes.append(PassLink(a.element, spec.index, k, r.index, rk))
+            elif a.kind == "screen" and a.partner in index:
+                d = players[index[a.partner]]
+                dk = next((j for j, b in enumerate(d.anchors) if b.element == a.element), None)
+                if dk is not None:
+                    screens.append(ScreenLink(a.element, spec.index, k, d.index, dk))
+            elif a.kind == "shot":
+                shots.append((a.element, spec.index, k))
+    return passes, screens, shots
+
+
 def compile_problem(diagram, analysis, grammar) -> Problem:
     """Anchors, segments and links of every player (see the module docstring)."""
+    # Over 80 lines on purpose: one walk over each player's elements in time order with the
+    # closure that cuts its segments at the anchors; the pieces share that walk's state.
     sequences, precedence = _sequences(diagram, analysis)
     patterns = dict(getattr(analysis, "patterns", {}) or {})
     players: list[PlayerSpec] = []
@@ -222,39 +260,14 @@ def compile_problem(diagram, analysis, grammar) -> Problem:
         for k, a in enumerate(anchors):
             element_owner.setdefault(a.element, []).append((i, -1 - k))
         pattern = patterns.get(p.id)
-        heading = _default_facing(diagram, p)
-        if p.facing is None and p.team == "offense":
-            # no facing drawn: face where the play first takes the player (along its first
-            # path, at the first receiver, or at the passer of a first catch) rather than
-            # blindly at the rim
-            first = segments[0] if segments else None
-            if first is not None and first.path is not None and first.cum[-1] > 0.3:
-                d = first.path[min(1, len(first.path) - 1)] - first.path[0]
-                heading = math.atan2(d[1], d[0])
-            elif anchors and anchors[0].kind in ("pass", "catch"):
-                # at the first receiver, or (a receiver) at the passer: the ball
-                tx, ty = diagram.player(anchors[0].partner).at
-                heading = math.atan2(ty - p.at[1], tx - p.at[0])
+        heading = _start_heading(diagram, p, segments, anchors)
         players.append(PlayerSpec(
             id=p.id, team=p.team, index=i,
             start=np.array([p.at[0], p.at[1], heading], dtype=float),
             start_symbol=symbol, pattern=pattern, pattern_text=str(pattern) if pattern else "",
             marks=_marked(diagram, p), anchors=anchors, segments=segments,
             elements=list(sequences.get(p.id, ()))))
-    passes, screens, shots = [], [], []
-    for spec in players:
-        for k, a in enumerate(spec.anchors):
-            if a.kind == "pass":
-                r = players[index[a.partner]]
-                rk = next(j for j, b in enumerate(r.anchors) if b.element == a.element)
-                passes.append(PassLink(a.element, spec.index, k, r.index, rk))
-            elif a.kind == "screen" and a.partner in index:
-                d = players[index[a.partner]]
-                dk = next((j for j, b in enumerate(d.anchors) if b.element == a.element), None)
-                if dk is not None:
-                    screens.append(ScreenLink(a.element, spec.index, k, d.index, dk))
-            elif a.kind == "shot":
-                shots.append((a.element, spec.index, k))
+    passes, screens, shots = _links(players, index)
     holder = getattr(analysis, "ball_holder", None)
     ends = {e.index: tuple(e.path[-1]) for e in diagram.elements if e.path}
     problem = Problem(name=diagram.name, players=players, passes=passes, screens=screens,

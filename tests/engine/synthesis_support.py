@@ -10,8 +10,9 @@ from motion_grammar_addon.synthesis.state import with_clips
 
 # Feasibility tests give the sampler a budget of rounds, not seconds: a seeded run with a
 # round budget is the same scene on an idle machine and under load (a time limit only
-# guards against a hang). 60 rounds is several times what the shipped plays need.
-BUDGET = dict(time_limit=900.0, max_rounds=60)
+# guards against a hang). 100 rounds: the slowest shipped play-seed (horns_pick_and_roll 3)
+# needs 87 with 2 chains; most need 3-30.
+BUDGET = dict(time_limit=900.0, max_rounds=100)
 
 
 def assert_q_i_exact(ctx, players, *, seed: int = 0, min_checked: int = 10) -> None:
