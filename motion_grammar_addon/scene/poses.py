@@ -186,16 +186,15 @@ def player_motion(player: dict, library, frame_count: int,
         if n <= 0:
             raise MotionGrammarError(f"clip {inst.clip_id} ends before it starts",
                                      where=f"plan player {pid} clip {inst.index}")
-        own = None
-        if headings is not None and n == library.clips[inst.clip_index].length:
-            own = headings.get(inst.clip_index)
-        if own is None and joints is not None:
+        keep = headings is not None and n == library.clips[inst.clip_index].length
+        own = headings.get(inst.clip_index) if keep else None
+        if own is None and joints is not None:       # a subset without the hips' chains
             own = clip_headings(skeleton, *_clip_samples(library, inst.clip_index, n)[:2])
-            if headings is not None and n == library.clips[inst.clip_index].length:
-                headings[inst.clip_index] = own
         r, q, rows = _clip_samples(library, inst.clip_index, n, joints)
-        if own is None and headings is not None and n == library.clips[inst.clip_index].length:
-            own = headings[inst.clip_index] = clip_headings(skeleton, r, q)
+        if own is None and keep:
+            own = clip_headings(skeleton, r, q)
+        if keep:
+            headings[inst.clip_index] = own
         pr, pq, ph = place_clip(skeleton, r, q, inst.x, inst.y, inst.heading, own)
         frames = np.arange(inst.start, inst.end + 1)
         keep = (frames >= 0) & (frames < frame_count)

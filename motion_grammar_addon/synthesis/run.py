@@ -416,6 +416,35 @@ def trim_to_scene(ctx, grammar, players: list, frame_count: int) -> list:
     return out
 
 
+def finished_plan(ctx, grammar, library, players: list, final, *, seed: int,
+                  library_ref: str) -> tuple[dict, SceneMotion, list[dict]]:
+    """The plan of the chosen scene (``final``: its evaluated factors), evaluated once into
+    the ``SceneMotion`` the Blender side writes (every player's stitched, foot-locked motion
+    and the ball path on them, from the plan's unrounded twin: the poses the sampler timed
+    the passes on), and its violations table: the sampler's rules plus what the finished
+    plan shows frame by frame (``check_plan``: players moving, the ball's path), the
+    numbers a user sees, which decide ``feasible``."""
+    problem, feats = ctx.problem, ctx.features
+    table = [v.to_json() for v in final.report()]
+    frame_count = scene_end(problem, players, feats.fps)
+    players = trim_to_scene(ctx, grammar, players, frame_count)
+    common = dict(seed=seed, library_ref=library_ref, grammar_name=getattr(grammar, "name",
+                                                                           "grammar"),
+                  frame_count=frame_count)
+    plan = build_plan(problem, feats, players, terms=final.term_totals(),
+                      neg_log_p=final.energy, violations=table, feasible=not table,
+                      weights=ctx.weights.to_dict(), tolerances=ctx.tol.to_dict(), **common)
+    exact = build_plan(problem, feats, players, terms={}, neg_log_p=0.0, violations=[],
+                       feasible=False, weights={}, tolerances={}, exact=True, **common)
+    scene = evaluate_plan(plan, library, players=player_motions(exact, library))
+    scene.ball = set_ball(plan, scene.ball)
+    seen = {(v["rule"], v["player"]) for v in table}
+    table = table + [v for v in check_plan(plan, ctx.tol)
+                     if (v["rule"], v["player"]) not in seen]
+    plan["violations"], plan["feasible"] = table, not table
+    return plan, scene, table
+
+
 def synthesize(diagram, library, grammar="basketball", *, seed: int = 0,
                time_limit: float = 10.0, chains: int | None = None, init=None,
                progress: ProgressFn | None = None,
@@ -533,29 +562,10 @@ def synthesize(diagram, library, grammar="basketball", *, seed: int = 0,
             scene = SceneEval(ctx, factors, grown)
             if scene.viol <= final.viol:
                 best_players, final = grown, scene
-    table = [v.to_json() for v in final.report()]
-    frame_count = scene_end(problem, best_players, feats.fps)
-    best_players = trim_to_scene(ctx, grammar, best_players, frame_count)
     cancelled = cancel is not None and cancel.cancelled
-    plan = build_plan(problem, feats, best_players, seed=seed, library_ref=library_ref,
-                      terms=final.term_totals(), neg_log_p=final.energy, violations=table,
-                      feasible=not table, weights=weights.to_dict(), tolerances=tol.to_dict(),
-                      grammar_name=getattr(grammar, "name", "grammar"),
-                      frame_count=frame_count)
-    # the finished plan evaluated once: every player's stitched, foot-locked motion and the
-    # ball path on those motions, the record the Blender side writes (result.scene)
-    # (on the unrounded twin of the plan: the poses the sampler timed the passes on)
-    exact = build_plan(problem, feats, best_players, seed=seed, library_ref=library_ref,
-                       terms={}, neg_log_p=0.0, violations=[], feasible=False, weights={},
-                       tolerances={}, grammar_name="", frame_count=frame_count, exact=True)
-    scene = evaluate_plan(plan, library, players=player_motions(exact, library))
-    scene.ball = set_ball(plan, scene.ball)
-    # feasible is decided on the finished plan: the sampler's rules plus what the scene
-    # shows frame by frame (players moving, the ball's path), the numbers a user sees
-    seen = {(v["rule"], v["player"]) for v in table}
-    table = table + [v for v in check_plan(plan, tol) if (v["rule"], v["player"]) not in seen]
+    plan, scene, table = finished_plan(ctx, grammar, library, best_players, final, seed=seed,
+                                       library_ref=library_ref)
     feasible = not table
-    plan["violations"], plan["feasible"] = table, feasible
     seconds = time.perf_counter() - started
     if not feasible:
         log.warning("%s; returning the best scene so far, with %d violation(s)",
