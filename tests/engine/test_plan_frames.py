@@ -148,10 +148,12 @@ def test_shot_ball_reaches_the_rim_then_falls_bounces_and_rolls(sample_library, 
     top = int(near_rim.argmin())
     assert near_rim[top] < 0.05                              # the ball gets to the rim
     after = ball[top:]
-    assert after[:, 2].min() < BALL_RADIUS + 0.05            # and then reaches the floor
-    #                                  (frames sample the bounce: its lowest frame may miss it)
     z = after[:, 2]
     low = int(z.argmin())
+    # and then reaches the floor: frames sample the bounce, so the contact lies within one
+    # frame step of the lowest frame (a ball falling at 5 m/s moves 0.17 m a frame)
+    step = max(abs(z[max(low - 1, 0)] - z[low]), abs(z[min(low + 1, len(z) - 1)] - z[low]))
+    assert z[low] < BALL_RADIUS + max(0.05, step), (z[low], step)
     assert z[low:].max() > z[low] + 0.3, "no bounce"         # falls, then bounces up again
     assert np.all(np.diff(after[:, :2], axis=0) ** 2 < 0.6 ** 2)
 
