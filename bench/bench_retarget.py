@@ -15,7 +15,8 @@ each beside the naive copy (the source's world rotation change from rest copied 
 bone, the hips at the source's hips, the ball left where it was). Then the time to retarget
 10 players x 300 frames, and, with bpy importable, to retarget and bake them into actions on
 copies of a Mixamo-named armature; ratios against the scene evaluation of the same players
-(``scene.poses.player_motions``) in the same process.
+(``scene.evaluate.evaluate_plan``) in the same process. The speed goal (10 players x 300
+frames retarget + bake in at most 5 s) is the line starting ``SPEED GOAL``.
 
     .venv/bin/python bench/bench_retarget.py [--time-limit 4] [--plans DIR]
 """
@@ -39,8 +40,7 @@ from motion_grammar_addon.retarget import metrics as M  # noqa: E402
 from motion_grammar_addon.retarget import (rig_from_points, retarget_play,  # noqa: E402
                                            scene_poses)
 from motion_grammar_addon.retarget.ball import source_palms, target_palms  # noqa: E402
-from motion_grammar_addon.scene.ball import ball_path  # noqa: E402
-from motion_grammar_addon.scene.poses import player_motions  # noqa: E402
+from motion_grammar_addon.scene.evaluate import evaluate_plan  # noqa: E402
 import retarget_rigs as rr  # noqa: E402
 
 RIGS = {
@@ -82,9 +82,9 @@ class Pool:
 def measure(lib, named_plans) -> dict[str, Pool]:
     pools = {name: Pool() for name in RIGS}
     for play, plan in named_plans:
-        motions = player_motions(plan, lib)
-        poses = scene_poses(plan, lib, motions)
-        ball = ball_path(plan, lib, motions)
+        motion = evaluate_plan(plan, lib)
+        poses = scene_poses(motion)
+        ball = motion.ball
         roots = {p["id"]: np.asarray(p["root_path"]) for p in plan["players"]}
         for name in RIGS:
             pool = pools[name]
@@ -157,7 +157,7 @@ def timing(lib, named_plans) -> None:
     """10 players x 300 frames: the plays' players, their frames repeated to 300."""
     players = []
     for _, plan in named_plans:
-        for pid, pose in scene_poses(plan, lib).items():
+        for pid, pose in scene_poses(evaluate_plan(plan, lib)).items():
             players.append((plan, pid, pose))
     players = players[:10]
     from motion_grammar_addon.retarget.records import WorldPose
@@ -168,7 +168,7 @@ def timing(lib, named_plans) -> None:
                                    p.rest_positions, p.rest_rotations, p.tips, p.fps)
     t0 = time.perf_counter()
     for plan, _, _ in players:
-        player_motions(plan, lib)
+        evaluate_plan(plan, lib)
     t_scene = time.perf_counter() - t0
     target = rig("mixamo T 1.0x")
     t0 = time.perf_counter()
@@ -183,7 +183,10 @@ def timing(lib, named_plans) -> None:
         print("bake: bpy not importable here (run with the bpy venv)")
         return
     bake = _bake(out, target)
-    print(f"retarget + bake into actions: {t_engine + bake:.2f} s (bake {bake:.2f} s; goal <= 5 s)")
+    total = t_engine + bake
+    print(f"SPEED GOAL retarget + bake 10 players x 300 frames: {total:.2f} s "
+          f"(retarget {t_engine:.2f} s, bake {bake:.2f} s; goal <= 5 s: "
+          f"{'met' if total <= 5.0 else 'MISSED'})")
 
 
 def _bake(out, target) -> float:
@@ -216,7 +219,7 @@ def _bake(out, target) -> float:
     t0 = time.perf_counter()
     for pid, res in out.results.items():
         copy = retarget_io.make_player(obj, pid, "offense", "bench", coll, "mixamo")
-        retarget_io.write_player_action(copy, "bench", pid, res, 1)
+        retarget_io.write_player_action(copy, "bench", pid, retarget_io.channels_of(res), 1)
     del nla
     return time.perf_counter() - t0
 

@@ -208,8 +208,8 @@ def apply_scene(scene_motion: SceneMotion, library, *, scene=None,
         result.strips[pid] = write_player_track(rig, skeleton, motion, play, frame_count, rest)
     ball = scene_motion.ball
     if own:
-        done = retarget_mod.apply_prepared(prepared, plan, library, scene, coll, play,
-                                           motions=motions, ball=ball, frame_start=FRAME_OFFSET)
+        done = retarget_mod.apply_prepared(prepared, scene_motion, coll, play,
+                                           frame_start=FRAME_OFFSET)
         result.rigs.update({pid: r.rig.name for pid, r in done.results.items()})
         ball = done.ball
     if with_ball:

@@ -28,16 +28,19 @@ from ..motion_grammar_addon.retarget import (RetargetError, RetargetOptions, Tar
                                              load_map, map_bones, require)
 
 __all__ = ["CharacterSource", "assignments", "set_assignments", "assign", "resolve",
-           "load_template", "target_rig", "prepare", "make_player", "drop_copies",
+           "load_template", "target_rig", "solve_rig", "prepare", "make_player", "drop_copies",
            "write_player_action", "apply_prepared", "assign_from_specs", "load_map",
            "map_bones", "require", "RetargetError"]
 from ..motion_grammar_addon.retarget.play import PlayRetarget, retarget_play, scene_poses
+from ..motion_grammar_addon.retarget.rigify import deform_rig, is_generated_rigify
 from . import characters
+from .rigify import Channels, drive_fk
 
 log = logging.getLogger(__name__)
 
 ASSIGN_PROP = "mg_characters"
 SOURCE_PROP = "mg_character_source"     # on a player copy: the template object's name
+RIGIFY_FK_PROP = "mg_rigify_fk"          # on a player copy: its Rigify FK controls are keyed
 TEMPLATES = "MG Characters"
 FILE_TYPES = (".blend", ".fbx", ".glb", ".gltf")
 
@@ -49,6 +52,7 @@ class CharacterSource:
     file: str | None = None
     object: str | None = None
     map: str | None = None             # JSON bone map path
+    controls: bool = True              # a generated Rigify rig: key its FK controls
 
     def label(self) -> str:
         if self.file:
@@ -56,8 +60,11 @@ class CharacterSource:
         return self.object or "?"
 
     def to_dict(self) -> dict:
-        return {k: v for k, v in (("file", self.file), ("object", self.object),
-                                  ("map", self.map)) if v}
+        out = {k: v for k, v in (("file", self.file), ("object", self.object),
+                                 ("map", self.map)) if v}
+        if not self.controls:
+            out["controls"] = False
+        return out
 
     @classmethod
     def parse(cls, text: str, map_path: str | None = None) -> "CharacterSource":
@@ -192,7 +199,7 @@ def load_template(source: CharacterSource, scene) -> bpy.types.Object:
         for c in list(o.users_collection):
             c.objects.unlink(o)
         coll.objects.link(o)
-        o.animation_data_clear()
+        _clear_motion(o)          # the file's own animation goes; its rig drivers stay
     template["mg_template_file"] = str(path)
     template["mg_template_object"] = template.name
     return template
@@ -223,6 +230,13 @@ def target_rig(obj, matrix_world=None) -> TargetRig:
         deform=np.array([b.use_deform for b in bones]))
 
 
+def solve_rig(obj) -> TargetRig:
+    """The rig the engine solves for a player copy: a Rigify copy driven through its FK
+    controls is solved on its deform hierarchy (the controls follow in ``rigify.drive_fk``)."""
+    rig = target_rig(obj)
+    return deform_rig(rig) if obj.get(RIGIFY_FK_PROP) else rig
+
+
 def _placed_matrix(template) -> np.ndarray:
     """The template's world matrix with its location moved to the court origin."""
     m = np.array(template.matrix_world)
@@ -238,6 +252,7 @@ class Prepared:
     templates: dict[str, str] = field(default_factory=dict)     # player -> template name
     maps: dict[str, dict] = field(default_factory=dict)
     conventions: dict[str, str] = field(default_factory=dict)
+    rigify_fk: dict[str, bool] = field(default_factory=dict)    # drive a Rigify rig's FK controls
 
 
 def prepare(plan: dict, scene, table: dict[str, CharacterSource] | None = None) -> Prepared:
@@ -254,6 +269,8 @@ def prepare(plan: dict, scene, table: dict[str, CharacterSource] | None = None) 
         out.sources[pid], out.templates[pid] = source, template.name
         out.maps[pid] = override or {}
         out.conventions[pid] = report.convention
+        out.rigify_fk[pid] = (report.convention == "rigify_deform" and source.controls
+                              and is_generated_rigify([b.name for b in template.data.bones]))
     return out
 
 
@@ -287,11 +304,43 @@ def _rigify_deform_hierarchy(obj) -> None:
         view_layer.objects.active = active
 
 
-def make_player(template, player: str, team: str, play: str, coll, convention: str):
-    """A copy of ``template`` (armature data and child meshes) for ``player``."""
+def _clear_motion(obj) -> None:
+    """No action and no NLA on ``obj``; drivers (a rig's switches) are kept."""
+    ad = obj.animation_data
+    if ad is not None:
+        ad.action = None
+        for track in list(ad.nla_tracks):
+            ad.nla_tracks.remove(track)
+
+
+def _keep_rig_drivers(obj, template) -> None:
+    """A rig copy that keeps working as a rig: its drivers (Rigify's IK/FK switches and
+    follow options) and constraints read the copy, not the template; no action, no NLA."""
+    _clear_motion(obj)
+    ad = obj.animation_data
+    if ad is not None:
+        for fc in ad.drivers:
+            for var in fc.driver.variables:
+                for t in var.targets:
+                    if t.id == template:
+                        t.id = obj
+    for pb in obj.pose.bones:
+        for con in pb.constraints:
+            if getattr(con, "target", None) == template:
+                con.target = obj
+
+
+def make_player(template, player: str, team: str, play: str, coll, convention: str, *,
+                rigify_fk: bool = False):
+    """A copy of ``template`` (armature data and child meshes) for ``player``. A generated
+    Rigify rig keeps its constraints when its FK controls are driven (``rigify_fk``); any
+    other rig has its constraints muted, so the keys alone move it."""
     obj = template.copy()
     obj.data = template.data.copy()
-    obj.animation_data_clear()
+    if rigify_fk:
+        _keep_rig_drivers(obj, template)
+    else:
+        obj.animation_data_clear()
     obj.parent = None
     obj.name = f"{player} {template.name}"
     obj.data.name = obj.name
@@ -314,15 +363,17 @@ def make_player(template, player: str, team: str, play: str, coll, convention: s
     characters._tag(obj, play, player, "rig")
     obj["mg_team"] = team
     obj[SOURCE_PROP] = template.name
+    obj[RIGIFY_FK_PROP] = bool(rigify_fk)
     obj.hide_set(False)
     obj.hide_viewport = False
     bpy.context.view_layer.update()
-    if convention == "rigify_deform":
+    if convention == "rigify_deform" and not rigify_fk:
         _rigify_deform_hierarchy(obj)
     for pb in obj.pose.bones:
-        for con in pb.constraints:
-            con.mute = True
-        pb.rotation_mode = 'QUATERNION'
+        if not rigify_fk:
+            for con in pb.constraints:
+                con.mute = True
+            pb.rotation_mode = 'QUATERNION'
     n = len(obj.pose.bones)
     obj.pose.bones.foreach_set("location", np.zeros(3 * n))
     obj.pose.bones.foreach_set("rotation_quaternion", np.tile([1.0, 0, 0, 0], n))
@@ -339,9 +390,15 @@ def drop_copies(coll, keep: dict[str, str]) -> None:
             characters.remove_character(coll, obj[characters.PLAYER_PROP])
 
 
-def write_player_action(obj, play: str, player: str, result, frame_start: int, *,
+def channels_of(result) -> Channels:
+    """The pose-bone channels a ``Retargeted`` keys."""
+    return Channels([result.rig.bones[b] for b in result.keyed], result.quaternions,
+                    result.locations, result.moving)
+
+
+def write_player_action(obj, play: str, player: str, channels: Channels, frame_start: int, *,
                         nla: bool = False):
-    """One action ``<play>|<player>`` with the retarget's keys, active (or as one strip)."""
+    """One action ``<play>|<player>`` with the channels' keys, active (or as one strip)."""
     from .nla import TRACK_PREFIX, _write_channel_keys, clear_tracks
     clear_tracks(obj, player)
     name = f"{play}|{player}"
@@ -352,10 +409,9 @@ def write_player_action(obj, play: str, player: str, result, frame_start: int, *
     action["mg_play"] = play
     action["mg_player"] = player
     slot = action.slots.new(id_type='OBJECT', name=player)
-    names = [result.rig.bones[b] for b in result.keyed]
-    frames = frame_start + np.arange(result.quaternions.shape[0], dtype=np.float64)
-    _write_channel_keys(action, slot, names, frames, result.quaternions, result.locations,
-                        result.moving)
+    frames = frame_start + np.arange(channels.quaternions.shape[0], dtype=np.float64)
+    _write_channel_keys(action, slot, channels.names, frames, channels.quaternions,
+                        channels.locations, channels.moving)
     ad = obj.animation_data or obj.animation_data_create()
     bpy.context.view_layer.update()
     if nla:
@@ -371,23 +427,30 @@ def write_player_action(obj, play: str, player: str, result, frame_start: int, *
     return action
 
 
-def apply_prepared(prepared: Prepared, plan: dict, library, scene, coll, play: str, *,
-                   motions=None, ball=None, options: RetargetOptions | None = None,
-                   frame_start: int = 1, nla: bool = False) -> PlayRetarget:
-    """Copy, retarget and key every prepared player; moves the ball onto their hands."""
-    poses = scene_poses(plan, library, motions)
+def apply_prepared(prepared: Prepared, scene_motion, coll, play: str, *,
+                   options: RetargetOptions | None = None, frame_start: int = 1,
+                   nla: bool = False, progress=None) -> PlayRetarget:
+    """Copy, retarget and key every prepared player of the evaluated plan (``SceneMotion``:
+    read, never evaluated again); moves its ball onto their hands."""
+    plan = scene_motion.plan
+    poses = scene_poses(scene_motion)
+    ball = scene_motion.ball
     teams = {p["id"]: p.get("team", "offense") for p in plan.get("players", [])}
     rigs, objs = {}, {}
     for pid, tname in prepared.templates.items():
         template = bpy.data.objects[tname]
         characters.remove_character(coll, pid)
+        fk = prepared.rigify_fk.get(pid, False)
         obj = make_player(template, pid, teams.get(pid, "offense"), play, coll,
-                          prepared.conventions[pid])
+                          prepared.conventions[pid], rigify_fk=fk)
         objs[pid] = obj
-        rigs[pid] = target_rig(obj)
+        rigs[pid] = solve_rig(obj)
     out = retarget_play(poses, rigs, ball=ball, options=options, overrides=prepared.maps)
+    fk = drive_fk({pid: (objs[pid], res) for pid, res in out.results.items()
+                   if prepared.rigify_fk.get(pid)}, progress=progress)
     for pid, res in out.results.items():
-        write_player_action(objs[pid], play, pid, res, frame_start, nla=nla)
+        write_player_action(objs[pid], play, pid, fk.get(pid) or channels_of(res), frame_start,
+                            nla=nla)
     return out
 
 

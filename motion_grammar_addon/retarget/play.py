@@ -1,8 +1,9 @@
 """A whole play on the user's characters: every chosen player's scene motion retargeted onto
 its rig, the ball moved onto the target hands.
 
-Input is the scene's world pose per player (today ``scene.poses.player_motions`` through
-``records.world_pose``; one plain record, so the scene evaluator can replace it).
+Input is the scene's world pose per player, read from the one evaluation of the plan
+(``scene.evaluate.SceneMotion``, which Blender's ``nla.apply_scene`` writes from), so no
+plan is evaluated twice.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..progress import Progress, ProgressFn
+from ..scene.evaluate import SceneMotion
 from .ball import source_palms, target_palms, transfer_ball
 from .mapping import MappingReport, map_bones, require
 from .records import TargetRig, WorldPose, world_pose
@@ -33,13 +35,10 @@ class PlayRetarget:
     ball: np.ndarray | None = None
 
 
-def scene_poses(plan: dict, library, motions=None) -> dict[str, WorldPose]:
-    """World pose per player of a plan (the stitched, foot-locked scene motion)."""
-    from ..scene.poses import player_motions
-    motions = motions if motions is not None else player_motions(plan, library)
-    fps = float(plan.get("fps", library.fps))
-    return {pid: world_pose(library.skeleton, m.root_positions, m.rotations, fps)
-            for pid, m in motions.items()}
+def scene_poses(scene: SceneMotion) -> dict[str, WorldPose]:
+    """World pose per player of an evaluated plan (its stitched, foot-locked motions)."""
+    return {pid: world_pose(scene.skeleton, m.root_positions, m.rotations, scene.fps)
+            for pid, m in scene.players.items()}
 
 
 def source_report(pose: WorldPose) -> MappingReport:

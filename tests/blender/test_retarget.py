@@ -85,15 +85,47 @@ def _evaluated_heads(obj, frames) -> np.ndarray:
     return out, names
 
 
+def _keyed_bones(action) -> set[str]:
+    out = set()
+    for layer in action.layers:
+        for strip in layer.strips:
+            for bag in strip.channelbags:
+                out |= {fc.data_path.split('"')[1] for fc in bag.fcurves
+                        if fc.data_path.startswith("pose.bones")}
+    return out
+
+
+def _evaluated_result(obj, res, frames):
+    """``res`` with the heads and rotations of its bones as Blender evaluates ``obj``."""
+    import dataclasses
+    scene = bpy.context.scene
+    index = {b.name: k for k, b in enumerate(obj.pose.bones)}
+    pick = [index[n] for n in res.rig.bones]
+    m = np.array(obj.matrix_world)
+    rot = m[:3, :3] / np.cbrt(abs(np.linalg.det(m[:3, :3])))
+    heads = np.empty((len(frames), len(pick), 3))
+    world = np.empty((len(frames), len(pick), 3, 3))
+    n = len(obj.pose.bones)
+    for i, f in enumerate(frames):
+        scene.frame_set(int(f))
+        ev = obj.evaluated_get(bpy.context.evaluated_depsgraph_get())
+        buf = np.empty(n * 16, dtype=np.float32)
+        ev.pose.bones.foreach_get("matrix", buf)
+        mats = buf.reshape(n, 4, 4).transpose(0, 2, 1)[pick].astype(np.float64)
+        heads[i] = mats[:, :3, 3] @ m[:3, :3].T + m[:3, 3]
+        world[i] = np.einsum("ij,bjk->bik", rot, mats[:, :3, :3])
+    return dataclasses.replace(res, heads=heads, world=world)
+
+
 def _retarget(mg, library, plan, scene, copies):
     """The engine's retarget of the same players onto the copies (for the checks)."""
     eng = mg("motion_grammar_addon.retarget.play")
     rt = mg("blender_io.retarget")
     evaluate = mg("motion_grammar_addon.scene.evaluate")
-    poses = eng.scene_poses(plan, library)
-    rigs = {pid: rt.target_rig(obj) for pid, obj in copies.items()}
-    ball = evaluate.evaluate_plan(plan, library).ball
-    return eng.retarget_play(poses, rigs, ball=ball), poses
+    scene_motion = evaluate.evaluate_plan(plan, library)
+    poses = eng.scene_poses(scene_motion)
+    rigs = {pid: rt.solve_rig(obj) for pid, obj in copies.items()}
+    return eng.retarget_play(poses, rigs, ball=scene_motion.ball), poses
 
 
 def _copies(plan):
@@ -128,9 +160,26 @@ def test_play_on_rig(mg, library, plan, which, rigify_file, shared_mocap):
     for pid, obj in copies.items():
         res = out.results[pid]
         got, names = _evaluated_heads(obj, [1 + f for f in frames])
-        want = res.heads[frames][:, [res.rig.index(n) for n in names]]
-        assert np.abs(got - want).max() < 1e-3, (pid, np.abs(got - want).max())
+        # every solved bone; on the Rigify rig (driven through its controls, the face and
+        # fingers following the head and hands by the rig's own constraints) the body's
+        keep = [k for k, n in enumerate(names) if n in res.rig.bones
+                and (which != "rigify" or res.rig.index(n) in res.roles.values())]
+        want = res.heads[frames][:, [res.rig.index(names[k]) for k in keep]]
+        assert np.abs(got[:, keep] - want).max() < 1e-3, (pid, np.abs(got[:, keep] - want).max())
         src = out.sources[pid]
+        if which == "rigify":
+            # the generated rig is driven through its FK controls (IK/FK switched to FK),
+            # constraints live: measure through the deform bones Blender evaluates
+            assert res.rig.bones == [b for b in res.rig.bones if b.startswith("DEF-")
+                                     or b == "root"]
+            keyed = _keyed_bones(obj.animation_data.action)
+            assert {"torso", "upper_arm_fk.L", "forearm_fk.R", "thigh_fk.L", "shin_fk.R",
+                    "head"} <= keyed and not any(b.startswith("DEF-") for b in keyed)
+            assert obj.pose.bones["upper_arm_parent.L"]["IK_FK"] == 1.0
+            template = bpy.data.objects[obj["mg_character_source"]]
+            assert [c.mute for pb in obj.pose.bones for c in pb.constraints] == \
+                [c.mute for pb in template.pose.bones for c in pb.constraints]   # as generated
+            res = _evaluated_result(obj, res, range(1, plan["frame_count"] + 1))
         free, locked = metrics.direction_errors(src, out.source_names, res)
         assert np.median(free) <= 1.0 and np.percentile(free, 95) <= 3.0 or which == "cmu" \
             and np.median(free) <= 1.0, (which, pid, np.median(free), np.percentile(free, 95))

@@ -17,7 +17,7 @@ from motion_grammar_addon.retarget import (RetargetError, RetargetOptions, load_
 from motion_grammar_addon.retarget import metrics as M
 from motion_grammar_addon.retarget.ball import source_palms, target_palms
 from motion_grammar_addon.retarget.geometry import rotation_vectors
-from motion_grammar_addon.scene.ball import ball_path
+from motion_grammar_addon.scene.evaluate import evaluate_plan
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import retarget_rigs as rr  # noqa: E402
@@ -40,8 +40,8 @@ SMPLX_PARENTS = [-1, 0, 0, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 9, 9, 12, 13, 14, 16, 1
 @pytest.fixture(scope="module")
 def scene(sample_library):
     plan = scene_support.line_plan(sample_library)
-    poses = scene_poses(plan, sample_library)
-    return plan, poses, ball_path(plan, sample_library)
+    motion = evaluate_plan(plan, sample_library)
+    return plan, scene_poses(motion), motion.ball
 
 
 def _rig(name="rig", **kw):
