@@ -33,6 +33,7 @@ __all__ = ["CharacterSource", "assignments", "set_assignments", "assign", "resol
            "map_bones", "require", "RetargetError"]
 from ..motion_grammar_addon.retarget.play import PlayRetarget, retarget_play, scene_poses
 from ..motion_grammar_addon.retarget.rigify import deform_rig, is_generated_rigify
+from ..motion_grammar_addon.retarget.sources import FILE_TYPES, parse_rig, parse_source
 from . import characters
 from .rigify import Channels, drive_fk
 
@@ -42,7 +43,6 @@ ASSIGN_PROP = "mg_characters"
 SOURCE_PROP = "mg_character_source"     # on a player copy: the template object's name
 RIGIFY_FK_PROP = "mg_rigify_fk"          # on a player copy: its Rigify FK controls are keyed
 TEMPLATES = "MG Characters"
-FILE_TYPES = (".blend", ".fbx", ".glb", ".gltf")
 
 
 @dataclass(frozen=True)
@@ -69,12 +69,8 @@ class CharacterSource:
     @classmethod
     def parse(cls, text: str, map_path: str | None = None) -> "CharacterSource":
         """``FILE[:OBJECT]`` or the name of an armature in the scene."""
-        if Path(text).suffix.lower() in FILE_TYPES or Path(text).is_file():
-            return cls(file=text, map=map_path)
-        head, sep, tail = text.rpartition(":")
-        if sep and Path(head).suffix.lower() in FILE_TYPES:
-            return cls(file=head, object=tail or None, map=map_path)
-        return cls(object=text, map=map_path)
+        file, obj = parse_source(text)
+        return cls(file=file, object=obj, map=map_path)
 
 
 # ----------------------------------------------------------------------------- assignments
@@ -457,10 +453,7 @@ def apply_prepared(prepared: Prepared, scene_motion, coll, play: str, *,
 def assign_from_specs(scene, specs: list[str], map_path: str | None = None) -> None:
     """``--rig`` values: ``FILE[:OBJECT]`` (every player) or ``ID=FILE[:OBJECT]``."""
     table = {}
-    for spec in specs:
-        key, sep, rest = spec.partition("=")
-        if sep and key and "/" not in key and "\\" not in key and not Path(key).suffix:
-            table[key] = CharacterSource.parse(rest, map_path)
-        else:
-            table["*"] = CharacterSource.parse(spec, map_path)
+    for text in specs:
+        spec = parse_rig(text)
+        table[spec.key] = CharacterSource(file=spec.file, object=spec.object, map=map_path)
     set_assignments(scene, table)

@@ -234,28 +234,37 @@ def _validate(path: Path) -> dict:
     return json.loads(res.stdout.splitlines()[-1])
 
 
-def _reimported_heads(path: Path, fmt: str, frames, names_by_player):
+def _take_actions(play: str, players) -> dict[str, list]:
+    """player -> the imported actions of its own take or animation (``<play>|<player>``)."""
+    return {pid: [a for a in bpy.data.actions if f"{play}|{pid}" in a.name] for pid in players}
+
+
+def _reimported_heads(path: Path, fmt: str, frames, names_by_player, play: str):
+    """Per player the deform joints of its re-imported armature playing its own take."""
     bpy.ops.wm.read_homefile(use_empty=True)
     bpy.context.scene.render.fps = 30
     if fmt == "glb":
         bpy.ops.import_scene.gltf(filepath=str(path))
     else:
-        # FBX keys sit at their Blender frames; the importer's default adds one frame
-        bpy.ops.import_scene.fbx(filepath=str(path), anim_offset=0.0)
+        # takes start at time 0; the importer's default offset puts them back at frame 1
+        bpy.ops.import_scene.fbx(filepath=str(path))
     arms = [o for o in bpy.data.objects if o.type == 'ARMATURE']
+    takes = _take_actions(play, names_by_player)
     out = {}
     for obj in arms:
-        ad = obj.animation_data
-        if ad is not None and ad.action is None:
-            strips = [s for t in ad.nla_tracks for s in t.strips]
-            if strips:
-                ad.action = strips[0].action
-                ad.action_slot = strips[0].action_slot
         bones = {b.name for b in obj.data.bones}
         pid = next((p for p, names in names_by_player.items() if set(names) <= bones
                     and p in obj.name), None)
         if pid is None:
             continue
+        mine = [a for a in takes[pid] if fmt == "glb" or a.name.startswith(obj.name + "|")]
+        assert mine, (fmt, obj.name, [a.name for a in bpy.data.actions][:20])
+        ad = obj.animation_data or obj.animation_data_create()
+        for t in ad.nla_tracks:
+            t.mute = True
+        ad.action = mine[0]
+        if mine[0].slots:
+            ad.action_slot = mine[0].slots[0]
         heads = {}
         for f in frames:
             bpy.context.scene.frame_set(int(f))
@@ -288,14 +297,39 @@ def test_export_reimport(mg, library, plan, which, rigify_file, shared_mocap, tm
     assert report["errors"] == 0, report
     assert report["animations"] == len(copies)
     for fmt, path in files.items():
-        got, arms = _reimported_heads(path, fmt, frames, names)
+        got, arms = _reimported_heads(path, fmt, frames, names, play.play)
         assert set(got) == set(copies), (fmt, [a.name for a in arms])
         for pid in copies:
             worst = max(np.abs(got[pid][f] - baked[pid][f]).max() for f in frames)
             assert worst < 1e-3, (fmt, pid, worst)
+        # one animation (glTF) / take (FBX) per player, each named after its action
+        takes = {a.name.split("|", 1)[1] if fmt == "fbx" else a.name for a in bpy.data.actions}
+        assert {f"{play.play}|{pid}" for pid in copies} <= takes
+        assert len({t for t in takes if t.startswith(f"{play.play}|")}) == len(copies), takes
+
+
+@pytest.mark.parametrize("fmt", ["glb", "fbx"])
+def test_export_per_player_files(mg, library, plan, fmt, tmp_path):
+    """One file per player, each with that player's rig and its one animation or take."""
+    rt = mg("blender_io.retarget")
+    export = mg("blender_io.export")
+    scene = bpy.context.scene
+    rt.assign(scene, "offense", rt.CharacterSource(
+        object=rs.named_armature("Mannequin", "unreal", scale=1.1, seed=4).name))
+    play = mg("blender_io.play").build_play(plan, library, scene, frame_camera=False)
+    players = [p["id"] for p in plan["players"]]
+    files = export.export_play(play.play, tmp_path / f"play.{fmt}", fmt, scene, per_player=True)
+    assert sorted(f.name for f in files) == sorted(f"play_{pid}.{fmt}" for pid in players)
+    for pid, path in zip(sorted(players), sorted(files)):
+        bpy.ops.wm.read_homefile(use_empty=True)
         if fmt == "glb":
-            actions = {a.name for a in bpy.data.actions}
-            assert len(actions) >= len(copies)
+            bpy.ops.import_scene.gltf(filepath=str(path))
+        else:
+            bpy.ops.import_scene.fbx(filepath=str(path))
+        arms = [o for o in bpy.data.objects if o.type == 'ARMATURE']
+        assert len(arms) == 1 and pid in arms[0].name, [a.name for a in arms]
+        names = {a.name.split("|", 1)[1] if fmt == "fbx" else a.name for a in bpy.data.actions}
+        assert len(names) == 1 and pid in next(iter(names)), names
 
 
 def test_unmappable_rig_changes_nothing(mg, library, plan):
