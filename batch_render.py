@@ -102,6 +102,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--export", action="append", default=[], choices=("glb", "fbx"),
                    help="also write NAME.glb / NAME.fbx with one animation per player "
                         "(repeatable)")
+    p.add_argument("--keep-nla", action="store_true",
+                   help="key the characters (--rig) as one NLA strip per player instead of "
+                        "each player's active action")
+    p.add_argument("--export-per-player", action="store_true",
+                   help="with --export: one file per player, NAME_<player>.glb / .fbx")
     p.add_argument("--allow-infeasible", action="store_true",
                    help="exit 0 even when a play has no violation-free scene within the time "
                         "limit (it is rendered either way, its violations listed)")
@@ -285,6 +290,7 @@ def run_one(bpy, name: str, source: Path | None, library, args, start: StartFile
     if args.rig:
         from motion_grammar.blender_io import retarget
         retarget.assign_from_specs(scene, args.rig, args.rig_map)
+        retarget.set_keep_strips(scene, args.keep_nla)
     play = play_mod.build_play(plan, library, scene)
     render.configure(scene, render.RenderOptions(
         engine=args.engine, resolution=render.parse_resolution(args.resolution),
@@ -294,7 +300,8 @@ def run_one(bpy, name: str, source: Path | None, library, args, start: StartFile
     if args.export:
         from motion_grammar.blender_io import export
         for fmt in dict.fromkeys(args.export):
-            export.export_play(play.play, out / f"{name}.{fmt}", fmt, scene)
+            export.export_play(play.play, out / f"{name}.{fmt}", fmt, scene,
+                               per_player=args.export_per_player)
     t = time.perf_counter()
     if not args.no_video:
         render.render_video(scene, out / f"{name}.mp4")
@@ -314,17 +321,16 @@ def run_one(bpy, name: str, source: Path | None, library, args, start: StartFile
 
 def check_rig_args(args) -> str | None:
     """What is wrong with ``--rig`` / ``--rig-map`` before any job starts, or None."""
-    from motion_grammar.blender_io import retarget as rt
     from motion_grammar.motion_grammar_addon import errors
     from motion_grammar.motion_grammar_addon.retarget import load_map
+    from motion_grammar.motion_grammar_addon.retarget.sources import parse_rig
     if args.rig_map:
         try:
             load_map(args.rig_map)
         except errors.MotionGrammarError as exc:
             return f"--rig-map: {exc}"
     for spec in args.rig:
-        key, sep, rest = spec.partition("=")
-        source = rt.CharacterSource.parse(rest if sep and not Path(key).suffix else spec)
+        source = parse_rig(spec)
         if source.file is None:
             return (f"--rig {spec}: give a .blend, .fbx, .glb or .gltf file "
                     "(FILE, FILE:OBJECT or ID=FILE[:OBJECT])")

@@ -29,7 +29,7 @@ from ..motion_grammar_addon.retarget import (RetargetError, RetargetOptions, Tar
 
 __all__ = ["CharacterSource", "assignments", "set_assignments", "assign", "resolve",
            "load_template", "target_rig", "solve_rig", "prepare", "make_player", "drop_copies",
-           "write_player_action", "apply_prepared", "assign_from_specs", "load_map",
+           "write_player_action", "apply_prepared", "keep_strips", "set_keep_strips", "assign_from_specs", "load_map",
            "map_bones", "require", "RetargetError"]
 from ..motion_grammar_addon.retarget.play import PlayRetarget, retarget_play, scene_poses
 from ..motion_grammar_addon.retarget.rigify import deform_rig, is_generated_rigify
@@ -42,6 +42,7 @@ log = logging.getLogger(__name__)
 ASSIGN_PROP = "mg_characters"
 SOURCE_PROP = "mg_character_source"     # on a player copy: the template object's name
 RIGIFY_FK_PROP = "mg_rigify_fk"          # on a player copy: its Rigify FK controls are keyed
+STRIPS_PROP = "mg_characters_nla"        # on the scene: keys as one NLA strip, not the action
 TEMPLATES = "MG Characters"
 
 
@@ -94,6 +95,15 @@ def assign(scene, key: str, source: CharacterSource | None) -> None:
     else:
         table[key] = source
     set_assignments(scene, table)
+
+
+def keep_strips(scene) -> bool:
+    """Whether the characters' keys go on an NLA strip (default: the active action)."""
+    return bool(scene.get(STRIPS_PROP, False))
+
+
+def set_keep_strips(scene, keep: bool) -> None:
+    scene[STRIPS_PROP] = bool(keep)
 
 
 def resolve(plan: dict, table: dict[str, CharacterSource]) -> dict[str, CharacterSource]:
@@ -249,13 +259,14 @@ class Prepared:
     maps: dict[str, dict] = field(default_factory=dict)
     conventions: dict[str, str] = field(default_factory=dict)
     rigify_fk: dict[str, bool] = field(default_factory=dict)    # drive a Rigify rig's FK controls
+    keep_strips: bool = False          # keys as one NLA strip per player (the scene's choice)
 
 
 def prepare(plan: dict, scene, table: dict[str, CharacterSource] | None = None) -> Prepared:
     """Load and map every assigned character; raises ``RetargetError`` before any change
     to the play (imported files that fail are removed again)."""
     table = assignments(scene) if table is None else table
-    out = Prepared()
+    out = Prepared(keep_strips=keep_strips(scene))
     for pid, source in resolve(plan, table).items():
         template = load_template(source, scene)
         override = load_map(source.map) if source.map else None
@@ -425,9 +436,11 @@ def write_player_action(obj, play: str, player: str, channels: Channels, frame_s
 
 def apply_prepared(prepared: Prepared, scene_motion, coll, play: str, *,
                    options: RetargetOptions | None = None, frame_start: int = 1,
-                   nla: bool = False, progress=None) -> PlayRetarget:
+                   nla: bool | None = None, progress=None) -> PlayRetarget:
     """Copy, retarget and key every prepared player of the evaluated plan (``SceneMotion``:
-    read, never evaluated again); moves its ball onto their hands."""
+    read, never evaluated again); moves its ball onto their hands. ``nla``: keys as one NLA
+    strip per player (None: the scene's choice, ``keep_strips``)."""
+    nla = prepared.keep_strips if nla is None else nla
     plan = scene_motion.plan
     poses = scene_poses(scene_motion)
     ball = scene_motion.ball

@@ -6,7 +6,9 @@
 assignment is stored; a rig that cannot be mapped is refused with the mapping report and
 nothing changes. The stored play is then rebuilt on the characters (one undo step).
 Assignments live in the scene (``blender_io.retarget``), so Synthesize and Update keep them.
-*Export play* writes the play's characters to glTF (``.glb``) or FBX.
+*Keep NLA strips* keys the characters as one NLA strip per player instead of the active
+action (rebuilt, one undo step). *Export play* writes the play's characters to glTF
+(``.glb``) or FBX.
 """
 
 from __future__ import annotations
@@ -121,6 +123,28 @@ class MOTIONGRAMMAR_OT_character_clear(bpy.types.Operator):
         return {'FINISHED'}
 
 
+class MOTIONGRAMMAR_OT_character_strips(bpy.types.Operator):
+    """Key the characters as one NLA strip per player (for NLA editing) or as each player's
+    active action (the default, what exporters and game engines expect)"""
+
+    bl_idname = "motion_grammar.character_strips"
+    bl_label = "Keep NLA Strips"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    keep: BoolProperty(name="Keep NLA strips", default=True)
+
+    def execute(self, context):
+        previous = retarget_io.keep_strips(context.scene)
+        retarget_io.set_keep_strips(context.scene, self.keep)
+        try:
+            if retarget_io.assignments(context.scene):
+                _rebuild(context)
+        except MotionGrammarError as exc:
+            retarget_io.set_keep_strips(context.scene, previous)
+            return report_error(self.report, exc)
+        return {'FINISHED'}
+
+
 class MOTIONGRAMMAR_OT_export_play(bpy.types.Operator):
     """Export the play's characters with one animation per player (glTF or FBX)"""
 
@@ -155,4 +179,4 @@ class MOTIONGRAMMAR_OT_export_play(bpy.types.Operator):
 
 
 classes = (MOTIONGRAMMAR_OT_character_assign, MOTIONGRAMMAR_OT_character_clear,
-           MOTIONGRAMMAR_OT_export_play)
+           MOTIONGRAMMAR_OT_character_strips, MOTIONGRAMMAR_OT_export_play)

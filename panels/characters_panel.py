@@ -35,6 +35,9 @@ class MOTIONGRAMMAR_PT_characters(SidebarPanel, bpy.types.Panel):
             row.label(text=text, icon='OUTLINER_OB_ARMATURE')
             row.operator("motion_grammar.character_clear", text="", icon='X').target = key
         layout.operator("motion_grammar.character_assign", icon='ADD')
+        keep = retarget_io.keep_strips(context.scene)
+        layout.operator("motion_grammar.character_strips", text="Keep NLA Strips",
+                        icon='NLA', depress=keep).keep = not keep
         row = layout.row(align=True)
         row.operator("motion_grammar.export_play", text="Export glTF").format = 'glb'
         row.operator("motion_grammar.export_play", text="Export FBX").format = 'fbx'

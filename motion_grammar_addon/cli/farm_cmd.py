@@ -52,6 +52,15 @@ def _batch_arguments(p: argparse.ArgumentParser, *, out_help: str) -> None:
                    help="pass --allow-infeasible to every task: a play without a violation-"
                         "free scene in the time limit exits 0 (it is rendered either way); "
                         "farm run then exits 0 for infeasible tasks too")
+    p.add_argument("--rig", action="append", default=[], metavar="[ID=]FILE[:OBJECT]",
+                   help="pass --rig to every task: every player (or player/team ID) on the "
+                        "armature of a .blend/.fbx/.glb file (repeatable)")
+    p.add_argument("--rig-map", default=None, metavar="MAP.json",
+                   help="pass --rig-map: a JSON bone map for the characters")
+    p.add_argument("--export", action="append", default=[], choices=("glb", "fbx"),
+                   help="pass --export: also write NAME.glb / NAME.fbx per task (repeatable)")
+    p.add_argument("--keep-nla", action="store_true",
+                   help="pass --keep-nla: the characters' keys as NLA strips")
 
 
 def register(subparsers) -> None:
@@ -125,7 +134,8 @@ def _spec(args: argparse.Namespace, extra: list[str] | None = None):
                      resolutions=tuple(args.resolution), samples=tuple(args.samples),
                      time_limit=args.time_limit, chains=args.chains, blend=args.blend,
                      still=not args.no_still, video=not args.no_video,
-                     allow_infeasible=allow,
+                     allow_infeasible=allow, rigs=tuple(dict.fromkeys(args.rig)), rig_map=args.rig_map,
+                     exports=tuple(dict.fromkeys(args.export)), keep_nla=args.keep_nla,
                      script=args.script or str(DEFAULT_SCRIPT),
                      extra_args=tuple(extra or ())).resolved()
 

@@ -67,7 +67,7 @@ def job_settings(spec: BatchSpec) -> dict:
     def joined(values) -> str:
         return LIST_SEPARATOR.join(str(v) for v in values if v is not None)
 
-    for d in spec.diagrams:
+    for d in spec.diagrams + spec.rigs:
         if LIST_SEPARATOR in d:
             raise FarmError(f"a diagram path contains {LIST_SEPARATOR!r}, the list separator",
                             where=d, hint="rename the file or folder")
@@ -79,6 +79,8 @@ def job_settings(spec: BatchSpec) -> dict:
             "time_limit": float(spec.time_limit or 0.0),
             "chains": int(spec.chains or 0), "still": bool(spec.still),
             "video": bool(spec.video), "allow_infeasible": bool(spec.allow_infeasible),
+            "rigs": joined(spec.rigs), "rig_map": spec.rig_map or "",
+            "exports": joined(spec.exports), "keep_nla": bool(spec.keep_nla),
             "script": spec.script, "blendfile": spec.blend or ""}
 
 

@@ -49,6 +49,14 @@ const JOB_TYPE = {
         { key: "video", type: "bool", default: true, description: "Render the MP4" },
         { key: "allow_infeasible", type: "bool", default: false,
           description: "Exit 0 for a play without a violation-free scene within the time limit (rendered either way), so Flamenco does not fail and retry its task" },
+        { key: "rigs", type: "string", default: "",
+          description: "Characters separated by ';': FILE[:OBJECT] for every player, ID=FILE[:OBJECT] for a player or team (offense=, defense=); empty: the add-on's mannequins" },
+        { key: "rig_map", type: "string", subtype: "file_path", default: "",
+          description: "JSON bone map completing or overriding the characters' detected bone names" },
+        { key: "exports", type: "string", default: "",
+          description: "Export formats separated by ';' (glb, fbx): NAME.glb / NAME.fbx beside NAME.blend" },
+        { key: "keep_nla", type: "bool", default: false,
+          description: "Keep the characters' keys as NLA strips (default: one active action per player)" },
         { key: "script", type: "string", subtype: "file_path", required: true,
           default: DEFAULTS.script, visible: "submission",
           description: "batch_render.py of the Motion Grammar extension, as the workers see it" },
@@ -175,6 +183,18 @@ function compileJob(job) {
                         }
                         if (settings.allow_infeasible) {
                             args.push("--allow-infeasible");
+                        }
+                        for (const rig of splitList(settings.rigs)) {
+                            args.push("--rig", rig);
+                        }
+                        if (settings.rig_map) {
+                            args.push("--rig-map", settings.rig_map);
+                        }
+                        for (const fmt of splitList(settings.exports)) {
+                            args.push("--export", fmt);
+                        }
+                        if (settings.keep_nla) {
+                            args.push("--keep-nla");
                         }
                         const task = author.Task(`${play}-${folder}`, "blender");
                         task.addCommand(author.Command("blender-render", {

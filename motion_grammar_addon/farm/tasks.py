@@ -18,6 +18,7 @@ from itertools import product
 from pathlib import Path
 
 from ..errors import FarmError
+from ..retarget.sources import EXPORT_FORMATS, absolute_rig, parse_rig
 
 #: ``batch_render.py`` beside the extension's ``__init__.py`` (the repository root).
 DEFAULT_SCRIPT = Path(__file__).resolve().parents[2] / "batch_render.py"
@@ -163,7 +164,9 @@ class BatchSpec:
     samples value given), into ``out``. ``None`` leaves a flag to batch_render.py's defaults;
     ``extra_args`` go to every task after the built flags (e.g. ``--frames``).
     ``allow_infeasible`` passes ``--allow-infeasible``: a task whose play has no
-    violation-free scene exits 0 (it is rendered either way)."""
+    violation-free scene exits 0 (it is rendered either way). ``rigs``, ``rig_map``,
+    ``exports`` and ``keep_nla`` pass ``--rig`` (each), ``--rig-map``, ``--export`` (each)
+    and ``--keep-nla`` to every task: the players on the user's characters, exported."""
 
     diagrams: tuple[str, ...]
     seeds: tuple[int, ...]
@@ -178,6 +181,10 @@ class BatchSpec:
     still: bool = True
     video: bool = True
     allow_infeasible: bool = False
+    rigs: tuple[str, ...] = ()            # --rig values ([ID=]FILE[:OBJECT]), in order
+    rig_map: str | None = None            # --rig-map MAP.json
+    exports: tuple[str, ...] = ()         # --export glb|fbx
+    keep_nla: bool = False                # --keep-nla: the characters' keys as NLA strips
     script: str = str(DEFAULT_SCRIPT)
     extra_args: tuple[str, ...] = field(default_factory=tuple)
 
@@ -188,7 +195,9 @@ class BatchSpec:
             return None if p in (None, "") else os.path.abspath(os.path.expanduser(p))
         return replace(self, diagrams=tuple(absolute(d) for d in self.diagrams),
                        out=absolute(self.out), library=absolute(self.library),
-                       blend=absolute(self.blend), script=absolute(self.script))
+                       blend=absolute(self.blend), script=absolute(self.script),
+                       rigs=tuple(absolute_rig(r) for r in self.rigs),
+                       rig_map=absolute(self.rig_map))
 
 
 def task_args(spec: "BatchSpec", *, diagram: str, library: str | None, out: str, seed: str,
@@ -213,7 +222,21 @@ def task_args(spec: "BatchSpec", *, diagram: str, library: str | None, out: str,
         args += ["--no-video"]
     if spec.allow_infeasible:
         args += ["--allow-infeasible"]
-    return args + list(spec.extra_args)
+    return args + character_args(spec) + list(spec.extra_args)
+
+
+def character_args(spec: "BatchSpec") -> list[str]:
+    """batch_render.py's character and export flags of a batch (the same for every task)."""
+    args = []
+    for rig in spec.rigs:
+        args += ["--rig", rig]
+    if spec.rig_map:
+        args += ["--rig-map", spec.rig_map]
+    for fmt in spec.exports:
+        args += ["--export", fmt]
+    if spec.keep_nla:
+        args += ["--keep-nla"]
+    return args
 
 
 def play_name(diagram: str) -> str:
@@ -248,6 +271,15 @@ def build_tasks(spec: BatchSpec) -> list[FarmTask]:
         if e is not None and e not in ENGINES:
             raise FarmError(f"unknown engine {e!r}", where="--engine",
                             hint=f"use one of {', '.join(ENGINES)}")
+    for fmt in spec.exports:
+        if fmt not in EXPORT_FORMATS:
+            raise FarmError(f"unknown export format {fmt!r}", where="--export",
+                            hint=f"use one of {', '.join(EXPORT_FORMATS)}")
+    for rig in spec.rigs:
+        if parse_rig(rig).file is None:
+            raise FarmError(f"--rig {rig}: a farm task needs a character file",
+                            where="--rig", hint="give FILE, FILE:OBJECT or ID=FILE[:OBJECT] "
+                            "with a .blend, .fbx, .glb or .gltf file the workers can read")
     resolutions = tuple(None if r is None else check_resolution(r) for r in spec.resolutions)
     many_e, many_r, many_s = (len(spec.engines) > 1, len(resolutions) > 1,
                               len(spec.samples) > 1)

@@ -460,3 +460,53 @@ def test_character_from_fbx_and_glb_file(mg, library, plan, fmt, tmp_path):
         assert np.abs(got - want).max() < 1e-3
         free, _ = metrics.direction_errors(out.sources[pid], out.source_names, res)
         assert np.median(free) <= 1.0 and np.percentile(free, 95) <= 3.0
+
+
+def test_keep_nla_strips_option_survives_update(mg, library, plan):
+    """Keep NLA Strips: one strip per player instead of the active action; the choice and the
+    assignment survive a rebuild (Update); switching back gives the action again."""
+    rt = mg("blender_io.retarget")
+    scene = bpy.context.scene
+    play = mg("blender_io.play")
+    play.build_play(plan, library, scene, frame_camera=False)
+    guy = rs.named_armature("MixamoGuy", "mixamo", seed=2)
+    assert bpy.ops.motion_grammar.character_assign(target="offense", source='SCENE',
+                                                   object_name=guy.name) == {'FINISHED'}
+    assert bpy.ops.motion_grammar.character_strips(keep=True) == {'FINISHED'}
+    for rebuild in range(2):               # the operator's rebuild, then an Update
+        copies = _copies(plan)
+        assert set(copies) == {p["id"] for p in plan["players"] if p["team"] == "offense"}
+        for pid, obj in copies.items():
+            ad = obj.animation_data
+            strips = [s for t in ad.nla_tracks for s in t.strips]
+            assert ad.action is None and len(strips) == 1
+            assert strips[0].action.name == f"{plan_name(plan)}|{pid}"
+            assert strips[0].action_slot is not None
+        play.build_play(plan, library, scene, frame_camera=False)
+    assert rt.keep_strips(scene)
+    assert bpy.ops.motion_grammar.character_strips(keep=False) == {'FINISHED'}
+    for pid, obj in _copies(plan).items():
+        assert obj.animation_data.action.name == f"{plan_name(plan)}|{pid}"
+        assert not obj.animation_data.nla_tracks
+
+
+def test_assigning_a_character_is_one_undo_step(mg, library, plan):
+    """Headless bpy runs undo (measured on 4.5 and 5.0: ``ed.undo_push`` and ``ed.undo``
+    work in background mode): one undo after Assign Character restores the play as it was."""
+    rt = mg("blender_io.retarget")
+    scene = bpy.context.scene
+    mg("blender_io.play").build_play(plan, library, scene, frame_camera=False)
+    guy = rs.named_armature("MixamoGuy", "mixamo", seed=2)
+    bpy.ops.ed.undo_push(message="before assigning")
+    before = sorted(o.name for o in bpy.data.objects)
+    # as a button press does: the operator pushes its one undo step ('EXEC_DEFAULT', undo)
+    assert bpy.ops.motion_grammar.character_assign('EXEC_DEFAULT', True, target="*",
+                                                   source='SCENE',
+                                                   object_name=guy.name) == {'FINISHED'}
+    assert len(_copies(plan)) == len(plan["players"])
+    assert bpy.ops.ed.undo() == {'FINISHED'}
+    scene = bpy.context.scene                      # undo reloads the data: fresh references
+    assert sorted(o.name for o in bpy.data.objects) == before
+    assert rt.assignments(scene) == {} and not _copies(plan)
+    assert bpy.ops.ed.redo() == {'FINISHED'}
+    assert len(_copies(plan)) == len(plan["players"])

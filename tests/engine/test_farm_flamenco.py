@@ -54,6 +54,8 @@ def batch(tmp_path, **fields) -> BatchSpec:
      "samples": (8,), "video": False, "allow_infeasible": True},
     {"blend": "/farm/court.blend", "still": False, "time_limit": None, "chains": None,
      "library": None},
+    {"rigs": ("/farm/chars/hero.blend:HeroRig", "defense=/farm/chars/ue.fbx"),
+     "rig_map": "/farm/chars/map.json", "exports": ("glb", "fbx"), "keep_nla": True},
 ])
 def test_job_type_tasks_equal_the_python_builder(tmp_path, job_type, fields):
     spec = batch(tmp_path, **fields)

@@ -55,7 +55,8 @@ def test_variants_become_task_parameters_and_blender_argv(tmp_path):
     diagrams = [fake_diagram(tmp_path, "screen")]
     spec = fake_spec(diagrams, [3, 4], tmp_path / "out", engines=("workbench", "cycles"),
                      resolutions=("320x180",), blend="/scenes/court.blend",
-                     allow_infeasible=True)
+                     allow_infeasible=True, rigs=("/chars/hero.glb", "D1=/chars/ue.fbx:UE"),
+                     rig_map="/chars/map.json", exports=("fbx",), keep_nla=True)
     from motion_grammar_addon.farm import Launcher
     template = job_template(spec, Launcher("blender", "blender"), task_timeout=90.5)
     step = template["steps"][0]
@@ -79,6 +80,9 @@ def test_variants_become_task_parameters_and_blender_argv(tmp_path):
         assert [fill(action["command"]), *map(fill, action["args"])] == task.argv(
             Launcher("blender", "blender"))
         assert "--allow-infeasible" in task.script_args
+        assert task.script_args[-9:] == ("--rig", "/chars/hero.glb", "--rig", "D1=/chars/ue.fbx:UE",
+                                         "--rig-map", "/chars/map.json", "--export", "fbx",
+                                         "--keep-nla")
     path = tmp_path / "variants.json"
     path.write_text(json.dumps(template))
     check = openjd("check", str(path))

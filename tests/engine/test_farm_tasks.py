@@ -115,3 +115,52 @@ def test_cli_names_a_missing_diagram_before_running_anything(tmp_path, capsys):
     err = capsys.readouterr().err
     assert f"--diagram {tmp_path / 'typo.json'}: no such file" in err
     assert not (tmp_path / "o").exists()
+
+
+def test_characters_and_exports_pass_through_to_every_task(tmp_path):
+    """--rig (each, file made absolute), --rig-map, --export (each) and --keep-nla reach
+    every task's batch_render.py arguments, after the batch's own flags."""
+    import os
+    cwd = os.getcwd()
+    tasks = build_tasks(BatchSpec(
+        diagrams=(fake_diagram(tmp_path, "screen"),), seeds=(0, 1), out=str(tmp_path / "out"),
+        rigs=("hero.blend:HeroRig", "defense=/chars/ue.fbx", "A2=mixamo.glb"),
+        rig_map="map.json", exports=("glb", "fbx"), keep_nla=True).resolved())
+    assert len(tasks) == 2
+    for t in tasks:
+        args = list(t.script_args)
+        tail = args[args.index("--seed") + 2:]
+        assert tail == ["--still", "--rig", f"{cwd}/hero.blend:HeroRig",
+                        "--rig", "defense=/chars/ue.fbx", "--rig", f"A2={cwd}/mixamo.glb",
+                        "--rig-map", f"{cwd}/map.json", "--export", "glb", "--export", "fbx",
+                        "--keep-nla"]
+
+
+@pytest.mark.parametrize("fields, words", [
+    ({"exports": ("obj",)}, ["unknown export format 'obj'", "glb, fbx"]),
+    ({"rigs": ("HeroRig",)}, ["--rig HeroRig", "character file"]),
+])
+def test_bad_character_options_are_refused(tmp_path, fields, words):
+    with pytest.raises(FarmError) as info:
+        build_tasks(spec(tmp_path, **fields))
+    text = str(info.value) + " " + (info.value.hint or "")
+    assert all(w in text for w in words), text
+
+
+def test_cli_passes_rig_options_to_the_tasks(tmp_path, capsys):
+    import json
+    from farm_support import PYTHON
+    good = fake_diagram(tmp_path, "good")
+    rig = tmp_path / "hero.glb"
+    rig.write_bytes(b"glTF")
+    code = main(["farm", "run", "--diagram", good, "--seeds", "1", "--backend", "local",
+                 "--blender", PYTHON.exe, "--script", str(FAKE_SCRIPT), "--out",
+                 str(tmp_path / "out"), "--rig", f"offense={rig}", "--rig", f"{rig}",
+                 "--rig-map", str(tmp_path / "m.json"), "--export", "fbx", "--export", "fbx",
+                 "--keep-nla", "--json"])
+    report = json.loads(capsys.readouterr().out)
+    assert code == 0, report
+    argv = json.loads((tmp_path / "out" / "good" / "seed-1" / "argv.json").read_text())
+    tail = argv[argv.index("--still") + 1:]
+    assert tail == ["--rig", f"offense={rig}", "--rig", str(rig), "--rig-map",
+                    str(tmp_path / "m.json"), "--export", "fbx", "--keep-nla"]
