@@ -161,99 +161,169 @@ def retarget(src: WorldPose, rig: TargetRig, *, options: RetargetOptions | None 
              override: dict[str, str | None] | None = None, map_source: str = "bone map",
              source_report: MappingReport | None = None) -> Retargeted:
     """Retarget ``src`` onto ``rig``; raises ``RetargetError`` (with the report) when the
-    rig cannot be mapped. Nothing is changed on failure: this only computes arrays."""
+    rig cannot be mapped. Nothing is changed on failure: this only computes arrays.
+
+    Four steps: map the bones, align the rests (``_Rests``: anatomical frames and the
+    offsets ``K``), turn the source's motion into the target bones' world rotations
+    (``_world_rotations``), place hips and root (``_place_body``); then the solver writes
+    the pose-bone channels and the foot lock pins the contacts."""
     options = options or RetargetOptions()
     report = require(map_bones(rig.name, rig.bones, list(rig.parents), override,
                                map_source=map_source))
     sreport = source_report or require(map_bones("source", src.names, list(src.parents)))
-    tgt_map = {r: rig.index(b) for r, b in report.mapped.items()}
-    src_map = {r: src.index(b) for r, b in sreport.mapped.items()}
-    both = {r for r in BODY_ROLES if r in src_map and r in tgt_map}
-    if not {"hips", "thigh.L", "thigh.R", "head"} <= both:
-        raise RetargetError("source and target share too few roles", report=report,
-                            hint="the source needs hips, thighs and head too")
-    F = src.num_frames
-    P, R = src.positions, src.rotations
-    P0, R0 = src.rest_positions, src.rest_rotations
-    H0, T0, tails0 = rig.world_rest()
+    rests = _Rests(src, rig, {r: src.index(b) for r, b in sreport.mapped.items()},
+                   {r: rig.index(b) for r, b in report.mapped.items()}, report)
+    W = _world_rotations(src, rests)
+    body = _place_body(src, rests, W, options, report)
+    solved = _Solver(rig, W, rests.tgt_map, body.hips_head, body.root_world,
+                     [r for r in BODY_ROLES if r in rests.both])
+    heads, world = solved.pose()
+    contacts: dict[str, list[tuple[int, int, str]]] = {}
+    if options.foot_lock:
+        for s in SIDES:
+            contacts[s] = _lock_foot(src, rests.src_map, rests.tgt_map, s, solved, heads, world,
+                                     body.sole, body.ratio, options.floor, rests.both)
+        heads, world = solved.pose()
+    quats, locs, moving, keyed = solved.channels()
+    return Retargeted(rig=rig, report=report,
+                      roles={r: rests.tgt_map[r] for r in rests.both}, aims=rests.aims,
+                      keyed=keyed, quaternions=quats, locations=locs, moving=moving,
+                      heads=heads, world=world, hips_point=body.hips_point,
+                      leg_ratio=body.ratio, sole=body.sole, contacts=contacts,
+                      problems=rests.problems + report.problems)
 
-    # rest geometry and anatomical frames ------------------------------------------------
-    aims = _aims(both, {r: P0[src_map[r]] for r in both}, {r: H0[tgt_map[r]] for r in both})
 
-    def src_aim_rest(role: str) -> np.ndarray:
-        nxt = aims[role]
-        j = src_map[role]
+class _Rests:
+    """Both rests side by side: roles mapped on both rigs, the joint each role's direction
+    aims at, body axes, elbow/knee hinges and per role the offset ``K = B_s B_t^T`` between
+    the source's and the target's anatomical frames."""
+
+    def __init__(self, src: WorldPose, rig: TargetRig, src_map: dict[str, int],
+                 tgt_map: dict[str, int], report: MappingReport) -> None:
+        self.src, self.rig, self.src_map, self.tgt_map = src, rig, src_map, tgt_map
+        self.both = {r for r in BODY_ROLES if r in src_map and r in tgt_map}
+        if not {"hips", "thigh.L", "thigh.R", "head"} <= self.both:
+            raise RetargetError("source and target share too few roles", report=report,
+                                hint="the source needs hips, thighs and head too")
+        P0 = src.rest_positions
+        self.H0, self.T0, self.tails0 = rig.world_rest()
+        self.s_pts = {r: P0[src_map[r]] for r in self.both}
+        self.t_pts = {r: self.H0[tgt_map[r]] for r in self.both}
+        self.aims = _aims(self.both, self.s_pts, self.t_pts)
+        self.s_left, _, self.s_fwd = _body_axes(self.s_pts)
+        self.t_left, t_up, self.t_fwd = _body_axes(self.t_pts)
+        self.problems: list[Problem] = []
+        if t_up[2] < 0.7:
+            self.problems.append(Problem(
+                f"rig {rig.name!r} does not stand upright at rest (up = "
+                f"{np.round(t_up, 2).tolist()})", severity="warning",
+                hint="limb twist assumes an upright T or A pose rest", where=f"rig {rig.name}"))
+        self.same_rest = all(
+            np.degrees(angle_between(self.src_aim(r), self.tgt_aim(r))) < SAME_REST_DEG
+            for r in self.both) and np.degrees(angle_between(self.s_left, self.t_left)) \
+            < SAME_REST_DEG
+        self.hinges_s, self.hinges_t = self._hinges()
+        self.K = self._offsets()
+
+    def src_aim(self, role: str) -> np.ndarray:
+        """World rest direction of a source role (toward its aim joint, else its tip)."""
+        src, nxt, j = self.src, self.aims[role], self.src_map[role]
+        P0, R0 = src.rest_positions, src.rest_rotations
         if nxt is not None:
-            return P0[src_map[nxt]] - P0[j]
+            return P0[self.src_map[nxt]] - P0[j]
         if j in src.tips:
             return R0[j] @ src.tips[j]
         kids = [k for k, p in enumerate(src.parents) if p == j]
         return (P0[kids[0]] - P0[j]) if kids else R0[j] @ np.array([0.0, 1.0, 0.0])
 
-    def tgt_aim_rest(role: str) -> np.ndarray:
-        nxt = aims[role]
-        b = tgt_map[role]
-        return (H0[tgt_map[nxt]] - H0[b]) if nxt is not None else (tails0[b] - H0[b])
+    def tgt_aim(self, role: str) -> np.ndarray:
+        """World rest direction of a target role."""
+        nxt, b = self.aims[role], self.tgt_map[role]
+        return (self.H0[self.tgt_map[nxt]] - self.H0[b]) if nxt is not None \
+            else (self.tails0[b] - self.H0[b])
 
-    s_pts = {r: P0[src_map[r]] for r in both}
-    t_pts = {r: H0[tgt_map[r]] for r in both}
-    s_left, s_up, s_fwd = _body_axes(s_pts)
-    t_left, t_up, t_fwd = _body_axes(t_pts)
-    problems: list[Problem] = []
-    if t_up[2] < 0.7:
-        problems.append(Problem(f"rig {rig.name!r} does not stand upright at rest (up = "
-                                f"{np.round(t_up, 2).tolist()})", severity="warning",
-                                hint="limb twist assumes an upright T or A pose rest",
-                                where=f"rig {rig.name}"))
-    same_rest = all(np.degrees(angle_between(src_aim_rest(r), tgt_aim_rest(r))) < SAME_REST_DEG
-                    for r in both) and np.degrees(angle_between(s_left, t_left)) < SAME_REST_DEG
+    def _hinges(self) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+        hinges_s: dict[str, np.ndarray] = {}
+        hinges_t: dict[str, np.ndarray] = {}
+        for s in SIDES:
+            for name, upper, lower, knee in ((f"elbow.{s}", f"upper_arm.{s}", f"lower_arm.{s}",
+                                              False),
+                                             (f"knee.{s}", f"thigh.{s}", f"shin.{s}", True)):
+                ht = _target_hinge(self.tgt_aim(upper), self.tgt_aim(lower), self.t_fwd, knee)
+                hs = _source_hinge(self.src, self.src_map[upper], self.src_map[lower])
+                if hs is None:
+                    hs = _target_hinge(self.src_aim(upper), self.src_aim(lower), self.s_fwd, knee)
+                hinges_s[name], hinges_t[name] = hs, (hs if self.same_rest else ht)
+        return hinges_s, hinges_t
 
-    hinges_s: dict[str, np.ndarray] = {}
-    hinges_t: dict[str, np.ndarray] = {}
-    for s in SIDES:
-        for name, upper, lower, knee in ((f"elbow.{s}", f"upper_arm.{s}", f"lower_arm.{s}", False),
-                                         (f"knee.{s}", f"thigh.{s}", f"shin.{s}", True)):
-            a_t, b_t = tgt_aim_rest(upper), tgt_aim_rest(lower)
-            ht = _target_hinge(a_t, b_t, t_fwd, knee)
-            hs = _source_hinge(src, src_map[upper], src_map[lower])
-            if hs is None:
-                hs = _target_hinge(src_aim_rest(upper), src_aim_rest(lower), s_fwd, knee)
-            hinges_s[name], hinges_t[name] = hs, (hs if same_rest else ht)
+    def _offsets(self) -> dict[str, np.ndarray]:
+        R0 = self.src.rest_rotations
 
-    def secondary(role: str, left, hinges) -> np.ndarray:
-        return left if role in TORSO_ROLES else hinges[HINGE_OF[role]]
+        def secondary(role: str, left, hinges) -> np.ndarray:
+            return left if role in TORSO_ROLES else hinges[HINGE_OF[role]]
 
-    K: dict[str, np.ndarray] = {}
-    for role in both:
-        if role.startswith("shoulder"):
-            continue
-        j, b = src_map[role], tgt_map[role]
-        bs = frame(R0[j].T @ src_aim_rest(role), R0[j].T @ secondary(role, s_left, hinges_s))
-        bt = frame(T0[b].T @ tgt_aim_rest(role), T0[b].T @ secondary(role, t_left, hinges_t))
-        K[role] = bs @ bt.T
+        K: dict[str, np.ndarray] = {}
+        for role in self.both:
+            if role.startswith("shoulder"):
+                continue
+            j, b = self.src_map[role], self.tgt_map[role]
+            bs = frame(R0[j].T @ self.src_aim(role),
+                       R0[j].T @ secondary(role, self.s_left, self.hinges_s))
+            bt = frame(self.T0[b].T @ self.tgt_aim(role),
+                       self.T0[b].T @ secondary(role, self.t_left, self.hinges_t))
+            K[role] = bs @ bt.T
+        return K
 
-    # world rotations of the mapped bones ------------------------------------------------
+
+def _world_rotations(src: WorldPose, rests: _Rests) -> dict[str, np.ndarray]:
+    """Per mapped role the target bone's world rotation (F, 3, 3): the source bone's
+    rotation carried by ``K``, then the shortest arc that points it exactly where the source
+    bone points; clavicles keep their parent's twist and only swing."""
+    P, R, R0 = src.positions, src.rotations, src.rest_rotations
+    T0 = rests.T0
+
     def src_dir(role: str) -> np.ndarray:
-        nxt = aims[role]
-        j = src_map[role]
+        nxt, j = rests.aims[role], rests.src_map[role]
         if nxt is not None:
-            return P[:, src_map[nxt]] - P[:, j]
-        return R[:, j] @ (R0[j].T @ src_aim_rest(role))
+            return P[:, rests.src_map[nxt]] - P[:, j]
+        return R[:, j] @ (R0[j].T @ rests.src_aim(role))
 
     W: dict[str, np.ndarray] = {}
     for role in BODY_ROLES:
-        if role not in both:
+        if role not in rests.both:
             continue
-        b = tgt_map[role]
-        u_t = T0[b].T @ tgt_aim_rest(role)
-        if role in K:
-            w = R[:, src_map[role]] @ K[role]
+        b = rests.tgt_map[role]
+        u_t = T0[b].T @ rests.tgt_aim(role)
+        if role in rests.K:
+            w = R[:, rests.src_map[role]] @ rests.K[role]
         else:                                      # clavicle: parent's twist, own swing
-            pr = _parent_role(role, both)
-            w = W[pr] @ (T0[tgt_map[pr]].T @ T0[b])
+            pr = _parent_role(role, rests.both)
+            w = W[pr] @ (T0[rests.tgt_map[pr]].T @ T0[b])
         W[role] = arc(w @ u_t, src_dir(role)) @ w
+    return W
 
-    # hips and root positions ------------------------------------------------------------
+
+@dataclass
+class _Body:
+    """Where the target's body stands: hips and root placement, leg ratio, sole heights."""
+
+    ratio: float
+    sole: dict[str, float]
+    hips_point: np.ndarray
+    hips_head: np.ndarray
+    root_world: tuple[np.ndarray, np.ndarray] | None
+
+
+def _place_body(src: WorldPose, rests: _Rests, W: dict[str, np.ndarray],
+                options: RetargetOptions, report: MappingReport) -> _Body:
+    """Hips by the root mode (floor path exact, or scaled), hip height by the leg-length
+    ratio over the target's own ankle height; a ``root`` bone above the hips gets the floor
+    position and heading."""
+    P, R, R0 = src.positions, src.rotations, src.rest_rotations
+    src_map, tgt_map, s_pts, t_pts = rests.src_map, rests.tgt_map, rests.s_pts, rests.t_pts
+    H0, T0, rig = rests.H0, rests.T0, rests.rig
+    F = src.num_frames
+
     def leg(pts, side):
         return (np.linalg.norm(pts[f"shin.{side}"] - pts[f"thigh.{side}"])
                 + np.linalg.norm(pts[f"foot.{side}"] - pts[f"shin.{side}"]))
@@ -265,9 +335,9 @@ def retarget(src: WorldPose, rig: TargetRig, *, options: RetargetOptions | None 
     # own ankle height (so a longer leg is not asked to be straighter than the source's)
     ankles = P[:, [src_map["foot.L"], src_map["foot.R"]], 2]
     src_ankle = float(np.percentile(ankles, 5)) - options.floor
-    _, sole = _soles(H0, tails0, tgt_map, both)
-    if same_rest:               # the source's own skeleton: its rest says nothing of the floor
-        toes = [src_map[f"toe.{s}"] for s in SIDES if f"toe.{s}" in both]
+    _, sole = _soles(H0, rests.tails0, tgt_map, rests.both)
+    if rests.same_rest:         # the source's own skeleton: its rest says nothing of the floor
+        toes = [src_map[f"toe.{s}"] for s in SIDES if f"toe.{s}" in rests.both]
         sole = {"ankle": src_ankle,
                 "toe": float(np.percentile(P[:, toes, 2], 5)) - options.floor if toes
                 else src_ankle}
@@ -286,27 +356,12 @@ def retarget(src: WorldPose, rig: TargetRig, *, options: RetargetOptions | None 
     root_world = None
     root = tgt_map.get("root") if "root" in report.mapped else None
     if options.root_bone and root is not None and _is_ancestor(rig.parents, root, hb):
-        fwd = R[:, src_map["hips"]] @ (R0[src_map["hips"]].T @ s_fwd)
-        yaw = np.arctan2(fwd[:, 1], fwd[:, 0]) - np.arctan2(t_fwd[1], t_fwd[0])
+        fwd = R[:, src_map["hips"]] @ (R0[src_map["hips"]].T @ rests.s_fwd)
+        yaw = np.arctan2(fwd[:, 1], fwd[:, 0]) - np.arctan2(rests.t_fwd[1], rests.t_fwd[0])
         root_world = (rot_z(yaw) @ T0[root],
                       np.column_stack([hips_point[:, :2], np.full(F, options.floor)]))
-
-    # solve: pose-bone channels from world rotations, then the feet ----------------------
-    keyed_roles = [r for r in BODY_ROLES if r in both]
-    solved = _Solver(rig, W, tgt_map, hips_head, root_world, keyed_roles)
-    heads, world = solved.pose()
-    contacts: dict[str, list[tuple[int, int, str]]] = {}
-    if options.foot_lock:
-        for s in SIDES:
-            contacts[s] = _lock_foot(src, src_map, tgt_map, s, solved, heads, world, sole, ratio,
-                                     options.floor, both)
-        heads, world = solved.pose()
-    quats, locs, moving, keyed = solved.channels()
-    return Retargeted(rig=rig, report=report, roles={r: tgt_map[r] for r in both}, aims=aims,
-                      keyed=keyed,
-                      quaternions=quats, locations=locs, moving=moving, heads=heads, world=world,
-                      hips_point=hips_point, leg_ratio=ratio, sole=sole, contacts=contacts,
-                      problems=problems + report.problems)
+    return _Body(ratio=ratio, sole=sole, hips_point=hips_point, hips_head=hips_head,
+                 root_world=root_world)
 
 
 def _soles(H0, tails0, tgt_map, both) -> tuple[float, dict[str, float]]:
