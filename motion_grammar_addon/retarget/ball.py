@@ -16,7 +16,9 @@ from .roles import SIDES
 
 HOLD = 0.25     # m: source ball this close to a palm moves with that palm fully
 FREE = 0.6      # m: ... and this far not at all
-TWO = 0.03      # m: both palms within HOLD -/+ this: from one-hand to two-hand hold
+TWO_HAND = 0.25  # m: both palms this close to the ball: a two-hand hold (their midpoint)
+TWO = 0.01      # m: both palms within TWO_HAND -/+ this: from one-hand to two-hand hold
+SHARP = 0.01    # m: how sharply the nearer palm (and the nearer player) takes the ball over
 
 
 def source_palms(src: WorldPose, names: dict[str, str]) -> dict[str, np.ndarray]:
@@ -42,6 +44,12 @@ def target_palms(result) -> dict[str, np.ndarray]:
     return out
 
 
+def _softmin(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Weight of ``a`` against ``b``: 1 when ``a`` is nearer by a few ``SHARP``, 1/2 when
+    equal (smooth where the nearer hand changes, the nearer one elsewhere)."""
+    return 1.0 / (1.0 + np.exp(np.clip((a - b) / SHARP, -50.0, 50.0)))
+
+
 def _ramp(d: np.ndarray) -> np.ndarray:
     return np.clip((FREE - d) / (FREE - HOLD), 0.0, 1.0)
 
@@ -52,23 +60,25 @@ def transfer_ball(ball: np.ndarray, hands: list[tuple[tuple[np.ndarray, np.ndarr
     ((source left, source right), (target left, target right)) palm paths.
 
     Per player the ball moves with the nearer palm, or with the midpoint of both palms as
-    both come near (a two-hand hold); between players the nearest pulls far hardest (sixth
-    power of the distance), as strongly as the closest hand holds it."""
+    both come near (a two-hand hold); between players the nearest takes over (a soft
+    minimum over ``SHARP``), as strongly as the closest hand holds it."""
     ball = np.asarray(ball, dtype=np.float64)
     if not hands:
         return ball.copy()
-    shifts, pulls, holds = [], [], []
+    shifts, pulls, holds, nears = [], [], [], []
     for (sl, sr), (tl, tr) in hands:
         dl = np.linalg.norm(ball - sl, axis=1)
         dr = np.linalg.norm(ball - sr, axis=1)
-        wl, wr = 1.0 / (dl + 0.02) ** 6, 1.0 / (dr + 0.02) ** 6
-        one = ((wl[:, None] * (tl - sl) + wr[:, None] * (tr - sr)) / (wl + wr)[:, None])
+        wl = _softmin(dl, dr)
+        one = wl[:, None] * (tl - sl) + (1.0 - wl)[:, None] * (tr - sr)
         mid = 0.5 * ((tl - sl) + (tr - sr))
-        both = np.clip((HOLD + TWO - np.maximum(dl, dr)) / (2 * TWO), 0.0, 1.0)[:, None]
+        both = np.clip((TWO_HAND + TWO - np.maximum(dl, dr)) / (2 * TWO), 0.0, 1.0)[:, None]
         shifts.append(both * mid + (1.0 - both) * one)
         near = np.minimum(dl, dr)
         holds.append(_ramp(near))
-        pulls.append(holds[-1] / (near + 0.02) ** 6)
-    pull = np.stack(pulls)
+        pulls.append(holds[-1])
+        nears.append(near)
+    nears = np.stack(nears)
+    pull = np.stack(pulls) * np.exp(-(nears - nears.min(axis=0)) / SHARP)
     mix = np.einsum("pf,pfk->fk", pull, np.stack(shifts)) / np.maximum(pull.sum(0), 1e-300)[:, None]
     return ball + mix * np.max(holds, axis=0)[:, None]

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import ball as ball_mod
 from .ball import HOLD, source_palms, target_palms
 from .geometry import angle_between
 from .records import TargetRig, WorldPose
@@ -129,7 +130,7 @@ def ball_hand_error(ball_s: np.ndarray, ball_t: np.ndarray,
     d_t = np.linalg.norm(rt - ball_t[None], axis=2)
     f = np.arange(len(ball_s))
     palms = d_s.reshape(-1, 3, len(f))[:, :2]                  # (P, 2, F)
-    two = (palms < HOLD).all(axis=1)                           # (P, F)
+    two = (palms < ball_mod.TWO_HAND).all(axis=1)              # (P, F)
     d_pick = d_s.copy()
     d_pick.reshape(-1, 3, len(f))[:, 2][~two] = np.inf         # midpoint only for two hands
     d_pick.reshape(-1, 3, len(f))[:, :2][np.repeat(two[:, None], 2, axis=1)] = np.inf
