@@ -28,12 +28,13 @@ from ..motion_grammar_addon.retarget import (RetargetError, RetargetOptions, Tar
                                              load_map, map_bones, require)
 
 __all__ = ["CharacterSource", "assignments", "set_assignments", "assign", "resolve",
-           "load_template", "target_rig", "solve_rig", "prepare", "make_player", "drop_copies",
-           "write_player_action", "apply_prepared", "keep_strips", "set_keep_strips", "assign_from_specs", "load_map",
-           "map_bones", "require", "RetargetError"]
+           "load_template", "target_rig", "solve_rig", "prepare", "make_player",
+           "drop_copies", "write_player_action", "apply_prepared", "keep_strips",
+           "set_keep_strips", "assign_from_specs", "load_map", "map_bones", "require",
+           "RetargetError"]
 from ..motion_grammar_addon.retarget.play import PlayRetarget, retarget_play, scene_poses
 from ..motion_grammar_addon.retarget.rigify import deform_rig, is_generated_rigify
-from ..motion_grammar_addon.retarget.sources import FILE_TYPES, parse_rig, parse_source
+from ..motion_grammar_addon.retarget.sources import parse_rig, parse_source
 from . import characters
 from .rigify import Channels, drive_fk
 
@@ -53,7 +54,8 @@ class CharacterSource:
     file: str | None = None
     object: str | None = None
     map: str | None = None             # JSON bone map path
-    controls: bool = True              # a generated Rigify rig: key its FK controls
+    controls: bool = True              # a generated Rigify rig: key its FK controls (False:
+                                       # its deform bones, constraints muted)
 
     def label(self) -> str:
         if self.file:

@@ -80,6 +80,7 @@ class _RigState:
         self.q_out = np.empty((F, len(self.controls), 4))
         self.l_out = np.empty((F, len(self.controls), 3))
         self.worst = (0.0, 0.0)
+        self.worst_at: tuple[str, int] | None = None      # (control, frame) of the worst miss
         for pb_name, prop, value in FK_SWITCHES:
             pb = obj.pose.bones.get(pb_name)
             if pb is not None and prop in pb.keys():
@@ -112,7 +113,7 @@ class _RigState:
     def measure(self, f: int) -> None:
         rot, pos = pose_errors(_pose_matrices(self.obj, self.pd), self.target[f])
         if rot.max() > self.worst[0]:
-            self.worst_bone = (self.controls[int(np.argmax(rot))], f)
+            self.worst_at = (self.controls[int(np.argmax(rot))], f)
         self.worst = (max(self.worst[0], float(rot.max())), max(self.worst[1], float(pos.max())))
 
     def record(self, f: int) -> None:
@@ -165,7 +166,7 @@ def drive_fk(items: dict[str, tuple], *, steps: int = STEPS, measure_every: int 
             progress(Progress(f"posing Rigify controls, frame {f + 1}/{F}", f / F, "rigify"))
     out = {pid: st.channels() for pid, st in states.items()}
     for pid, ch in out.items():
-        log.info("Rigify FK %s: worst deform miss %.2f deg / %.1f mm (sampled frames) %s", pid,
-                 ch.max_error_deg, 1000 * ch.max_error_m, getattr(states[pid], "worst_bone", ""))
+        log.info("Rigify FK %s: worst miss %.2f deg / %.1f mm (sampled frames) at %s", pid,
+                 ch.max_error_deg, 1000 * ch.max_error_m, states[pid].worst_at)
     return out
 

@@ -215,6 +215,16 @@ def test_update_keeps_characters(mg, library, plan):
     again = {pid: o.name for pid, o in _copies(plan).items()}
     offense = {p["id"] for p in plan["players"] if p["team"] == "offense"}
     assert set(first) == set(again) == offense
+    # a re-synthesised plan of the same play (the defender elsewhere) keeps the characters
+    import copy
+    other = copy.deepcopy(plan)
+    d1 = next(p for p in other["players"] if p["id"] == "D1")
+    for c in d1["clips"]:
+        c["x"] += 0.6
+    for row in d1["root_path"]:
+        row[0] += 0.6
+    play.build_play(other, library, scene, frame_camera=False)
+    assert set(_copies(other)) == offense
     assert len([o for o in bpy.data.objects if o.get("mg_character_source")]) == len(offense)
     # the defender is still the add-on's own mannequin with its NLA track
     coll = bpy.data.collections[f"Play: {plan_name(plan)}"]
