@@ -23,7 +23,9 @@ from ..motion_grammar_addon.retarget.rigify import (AIM_CONTROLS, FK_SWITCHES, M
 
 log = logging.getLogger(__name__)
 
-STEPS = 2            # correction steps per frame (warm-started from the frame before)
+MAX_STEPS = 8        # correction steps per frame at most (warm-started from the frame before)
+TOL_DEG = 0.05       # a frame is done when every measured bone is this close ...
+TOL_M = 0.0002       # ... and its head this close (m)
 
 
 @dataclass
@@ -81,6 +83,8 @@ class _RigState:
         self.l_out = np.empty((F, len(self.controls), 3))
         self.worst = (0.0, 0.0)
         self.worst_at: tuple[str, int] | None = None      # (control, frame) of the worst miss
+        self.last = (0.0, 0.0, "")                         # miss of the last evaluation
+        self.best = None            # (score, basis, miss): the best evaluation of this frame
         for pb_name, prop, value in FK_SWITCHES:
             pb = obj.pose.bones.get(pb_name)
             if pb is not None and prop in pb.keys():
@@ -103,18 +107,45 @@ class _RigState:
             bones[c].location = self.basis[k, :3, 3] if self.moving[k] else (0.0, 0.0, 0.0)
         self.obj.update_tag()       # pose writes alone do not always re-run the rig's drivers
 
-    def step(self, f: int) -> None:
+    def step(self, f: int) -> bool:
+        """One correction from the last evaluation; False when it was already within
+        tolerance (nothing changed)."""
         pose_c = _pose_matrices(self.obj, self.pc)
         pose_d = _pose_matrices(self.obj, self.pd)
+        rot, pos = pose_errors(pose_d, self.target[f], self.aim)
+        miss = (float(rot.max()), float(pos.max()), self.controls[int(np.argmax(rot))])
+        score = miss[0] + 1000.0 * miss[1]           # degrees + millimetres
+        if self.best is not None and score > self.best[0]:
+            # the last step made it worse (the rig's constraints couple the controls more
+            # than one step assumes): go back to the best pose of this frame and stop
+            _, self.basis, self.last = self.best
+            self.write_basis()
+            return False
+        self.best = (score, self.basis.copy(), miss)
+        self.last = miss
+        if miss[0] <= TOL_DEG and miss[1] <= TOL_M:
+            return False
         self.basis = fk_step(self.basis, pose_c, pose_d, self.target[f], self.up, self.moving,
                              self.aim)
         self.write_basis()
+        return True
+
+    def step_check(self, f: int) -> bool:
+        """Only measure the last evaluation (no more steps this frame); keep the best."""
+        rot, pos = pose_errors(_pose_matrices(self.obj, self.pd), self.target[f], self.aim)
+        miss = (float(rot.max()), float(pos.max()), self.controls[int(np.argmax(rot))])
+        if self.best is not None and miss[0] + 1000.0 * miss[1] > self.best[0]:
+            _, self.basis, miss = self.best
+            self.write_basis()
+        self.last = miss
+        return False
 
     def measure(self, f: int) -> None:
-        rot, pos = pose_errors(_pose_matrices(self.obj, self.pd), self.target[f])
-        if rot.max() > self.worst[0]:
-            self.worst_at = (self.controls[int(np.argmax(rot))], f)
-        self.worst = (max(self.worst[0], float(rot.max())), max(self.worst[1], float(pos.max())))
+        """Keep the worst miss of the last evaluation (after the last step of a frame)."""
+        rot, pos, control = self.last
+        if rot > self.worst[0]:
+            self.worst_at = (control, f)
+        self.worst = (max(self.worst[0], rot), max(self.worst[1], pos))
 
     def record(self, f: int) -> None:
         q = matrix_to_quat(self.basis[:, :3, :3])
@@ -133,11 +164,13 @@ class _RigState:
         return Channels(names, quats, locs, moving, *self.worst)
 
 
-def drive_fk(items: dict[str, tuple], *, steps: int = STEPS, measure_every: int = 10,
+def drive_fk(items: dict[str, tuple], *, max_steps: int = MAX_STEPS,
              progress: ProgressFn | None = None) -> dict[str, Channels]:
     """Per player (``items``: player -> (rig object, its deform ``Retargeted``)) the FK
     controls' channels that put the deform bones on the retarget. Poses the rigs (leaves
-    them at the last frame's pose); keys nothing."""
+    them at the last frame's pose); keys nothing. Each frame starts from the frame before
+    and steps until every measured bone is within ``TOL_DEG`` / ``TOL_M`` as Blender
+    evaluates it, or ``max_steps`` (the worst miss is logged and kept on the channels)."""
     states = {pid: _RigState(obj, res) for pid, (obj, res) in items.items()}
     if not states:
         return {}
@@ -149,24 +182,24 @@ def drive_fk(items: dict[str, tuple], *, steps: int = STEPS, measure_every: int 
     for f in range(F):
         for st in states.values():
             st.set_frame_direct(f)
+            st.best = None
             if f == 0:
                 st.write_basis()
-        # the first frame starts from rest: give it more steps
-        for _ in range(steps if f else max(steps, 8)):
+        busy = dict(states)
+        for k in range(max_steps + 1):
             view_layer.update()
-            for st in states.values():
-                st.step(f)
-        if f % measure_every == 0 or f == F - 1:
-            view_layer.update()
-            for st in states.values():
-                st.measure(f)
+            last = k == max_steps
+            busy = {pid: st for pid, st in busy.items()
+                    if (st.step(f) if not last else st.step_check(f))}
+            if not busy:
+                break
         for st in states.values():
+            st.measure(f)
             st.record(f)
         if progress and f % 30 == 0:
             progress(Progress(f"posing Rigify controls, frame {f + 1}/{F}", f / F, "rigify"))
     out = {pid: st.channels() for pid, st in states.items()}
     for pid, ch in out.items():
-        log.info("Rigify FK %s: worst miss %.2f deg / %.1f mm (sampled frames) at %s", pid,
+        log.info("Rigify FK %s: worst miss %.3f deg / %.2f mm at %s", pid,
                  ch.max_error_deg, 1000 * ch.max_error_m, states[pid].worst_at)
     return out
-

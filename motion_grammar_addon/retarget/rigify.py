@@ -24,11 +24,14 @@ from .roles import SIDES
 #: measured on their ``ORG-`` bone (same rest frame as the deform bone; it copies the FK
 #: control whole, while the first deform segment of a limb keeps its parent's twist);
 #: ``torso`` carries the spine bone's whole placement (position too), the reverse hips
-#: chain ``spine_fk`` the hips; the ``root`` bone is keyed from the retarget directly.
+#: chain ``spine_fk`` the hips; the neck on its tweak bone (a rigid child of ``neck``:
+#: the neck's deform bone also stretches toward the head, which let the neck and head
+#: corrections fight and flip); the ``root`` bone is keyed from the retarget directly.
 FK_CONTROLS: dict[str, tuple[str, str]] = {
     "DEF-spine.001": ("torso", "DEF-spine.001"), "DEF-spine": ("spine_fk", "DEF-spine"),
     "DEF-spine.002": ("spine_fk.002", "DEF-spine.002"),
-    "DEF-spine.003": ("spine_fk.003", "DEF-spine.003"), "DEF-spine.004": ("neck", "DEF-spine.004"),
+    "DEF-spine.003": ("spine_fk.003", "DEF-spine.003"),
+    "DEF-spine.004": ("neck", "tweak_spine.004"),
     "DEF-spine.006": ("head", "DEF-spine.006"),
     **{f"DEF-{b}.{{s}}": (f"{c}.{{s}}", f"ORG-{b}.{{s}}")
        for b, c in (("shoulder", "shoulder"), ("upper_arm", "upper_arm_fk"),
@@ -172,9 +175,14 @@ def fk_step(basis: np.ndarray, control_pose: np.ndarray, deform_pose: np.ndarray
     return out
 
 
-def pose_errors(deform_pose: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Per deform bone the rotation error (degrees) and head error (m)."""
+def pose_errors(deform_pose: np.ndarray, target: np.ndarray,
+                aim: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Per measured bone the rotation error (degrees; for ``aim`` controls the angle of
+    the bone's Y axis only) and head error (m)."""
     rel = np.einsum("cji,cjk->cik", target[:, :3, :3], deform_pose[:, :3, :3])
     cos = np.clip((np.trace(rel, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0)
+    if aim is not None and aim.any():
+        cos[aim] = np.clip(np.sum(target[aim, :3, 1] * deform_pose[aim, :3, 1], axis=-1),
+                           -1.0, 1.0)
     return np.degrees(np.arccos(cos)), np.linalg.norm(deform_pose[:, :3, 3] - target[:, :3, 3],
                                                       axis=1)
