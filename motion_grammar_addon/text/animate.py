@@ -248,7 +248,8 @@ def animate_script(text: str, library, *, grammar="basketball",
                                 extra_factors=word_factors(staging, grammar),
                                 gaits=staging.gaits)
         except DiagramError as exc:
-            raise ScriptPlayError(play_problems(exc.problems or [exc.message], staging)) \
+            raise ScriptPlayError([p for p in staging.problems if p.severity == "error"]
+                                  + play_problems(exc.problems or [exc.message], staging)) \
                 from exc
         return staging, result
 

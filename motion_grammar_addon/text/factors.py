@@ -29,7 +29,7 @@ import numpy as np
 
 from ..synthesis.plausibility import Term
 from ..synthesis.violations import Violation
-from .staging import MOVE_LABELS, Staging
+from .staging import MOVE_LABELS, WITH_BALL_LABELS, Staging
 
 W_V, W_R, W_T = 0.5, 0.5, 1.0
 
@@ -191,11 +191,77 @@ class WordFactor:
 
 
 
+MISSING_WITH_BALL = 10.0     # energy per pivot or pump fake the script asks for and the scene lacks
+PIVOTS = ("pivot_left", "pivot_right")
+
+
+@dataclass
+class WithBallFactor:
+    """A pivot or pump fake with the ball ("catches it, spins and lays it up") has no
+    diagram element (the spec's feint element is the feint before a catch, and the sampler
+    anchors it on the ``feint`` terminal), so the script's word asks for the terminal in the
+    stretch of the holder's string that ends at the next pass or shot: each one missing
+    costs MISSING_WITH_BALL and is a violation, and the sampler's own list jumps (insert
+    pivot_left / fake_shot, ...) place it where the grammar allows it. A pump fake needs a
+    pivot before it in the grammar (Pivot -> PivotL Fake), so a pivot there already earns
+    half (the chain has a way up)."""
+
+    player: int
+    segment: int
+    wanted: dict[str, int]                      # terminal -> how many the script says
+    element: int | None = None
+    name: str = "with_ball"
+
+    @property
+    def players(self) -> tuple[int, ...]:
+        return (self.player,)
+
+    def evaluate(self, ctx, players, report: bool = False) -> Term:
+        st = players[self.player]
+        if not st.anchors_ok():
+            return Term(0.0)
+        lo, hi = st.segment_tokens(self.segment)
+        have = list(st.tokens[lo:hi])
+        energy, short = 0.0, []
+        pivots = sum(have.count(p) for p in PIVOTS)
+        for terminal, count in self.wanted.items():
+            lack = max(0, count - have.count(terminal))
+            if lack:
+                short.append(terminal)
+                energy += MISSING_WITH_BALL * lack
+                if terminal == "fake_shot" and pivots:
+                    energy -= 0.5 * MISSING_WITH_BALL
+        if not short:
+            return Term(0.0)
+        blame = [(self.player, lo, max(hi, lo + 1), energy)]
+        table = None
+        if report:
+            spec = ctx.problem.players[self.player]
+            table = [Violation("with_ball", spec.id, self.element, None, len(short), 0,
+                               "terminals", f"no {' or '.join(short)} where the script has "
+                               "one")]
+        return Term(energy, blame, 1, table)
+
+
+def with_ball_wanted(staging: Staging) -> dict[tuple[str, int | None], dict[str, int]]:
+    """(player, the pass or shot element the stretch ends at, None for the part's end) ->
+    the pivots and pump fakes the script asks for there."""
+    out: dict[tuple[str, int | None], dict[str, int]] = {}
+    for step in staging.steps:
+        if step["motion"] in WITH_BALL_LABELS:
+            terminal = step["motion"]
+            wanted = out.setdefault((step["player"], step.get("before_element")), {})
+            wanted[terminal] = wanted.get(terminal, 0) + 1
+    return out
+
+
 def word_factors(staging: Staging, grammar="basketball") -> Callable[[object], list]:
-    """``extra_factors`` for ``synthesize``: a WordFactor per staged locomotion verb."""
+    """``extra_factors`` for ``synthesize``: a WordFactor per staged locomotion verb and a
+    WithBallFactor per stretch with pivots or pump fakes."""
     from ..tactics import analyse, load_diagram
     analysis = analyse(load_diagram(staging.diagram), grammar)
     # with the ball every step is a dribble: there the grammar decides, not the verb
+    with_ball = with_ball_wanted(staging)
     dribbled = {seg.element for role in analysis.roles.values() for seg in role.segments
                 if seg.element is not None and seg.holding}
 
@@ -204,7 +270,8 @@ def word_factors(staging: Staging, grammar="basketball") -> Callable[[object], l
         for step in staging.steps:
             element = step.get("element")
             post = step.get("posterior") or {}
-            if element is None or element in dribbled or not (set(post) & MOVE_LABELS):
+            if element is None or element in dribbled or not (set(post) & MOVE_LABELS) \
+                    or staging.diagram["elements"][element]["type"] != "move":
                 continue
             cost = {m: -float(np.log(max(post.get(m, 0.0), 1e-3))) for m in MOVE_LABELS}
             low = min(cost.values())
@@ -213,5 +280,14 @@ def word_factors(staging: Staging, grammar="basketball") -> Callable[[object], l
             for i, j in problem.element_owner.get(element, []):
                 if problem.players[i].id == step["player"]:
                     out.append(WordFactor(i, j, cost, label, element))
+        ids = [p.id for p in problem.players]
+        for (player, before), wanted in with_ball.items():
+            if player not in ids:
+                continue
+            i = ids.index(player)
+            anchor = next((-1 - a for k, a in problem.element_owner.get(before, [])
+                           if k == i and a < 0), None) if before is not None else None
+            segment = anchor if anchor is not None else len(problem.players[i].anchors)
+            out.append(WithBallFactor(i, segment, wanted, before))
         return out
     return build

@@ -334,7 +334,7 @@ def stage_script(parsed: ParsedScript, mapper: VerbMapper,
     spots = iter(OFFENSE_SPOTS)
     for character in parsed.characters:
         key = canonical_place(character.name)
-        first = _start_place(character.actions)
+        first = _start_place(character.actions) or _placed_by_others(parsed, character.name)
         if key in stage.scene:
             stage.position[character.name] = np.asarray(stage.scene[key], float)
         elif first is not None:       # "passes to A2 at the right elbow": A2 stands there
@@ -392,10 +392,49 @@ def stage_script(parsed: ParsedScript, mapper: VerbMapper,
                       "at": [round(float(v), 3) for v in stage.position[who]],
                       "object_at": [round(float(v), 3) for v in stage.position[action.object]]
                       if action.object in stage.position else None})
+    _mark_with_ball_stretches(steps, stage.elements)
+    stage.problems += _rebound_problems(parsed, steps, stage.elements)
     diagram = {"format": "motion-grammar/diagram@1", "name": name, "court": "fiba-half",
                "players": players, "elements": stage.elements}
     return Staging(diagram, choices, steps, stage.problems, stage.places,
                    "basketball" if is_basketball(parsed) else "everyday")
+
+
+def _mark_with_ball_stretches(steps: list[dict], elements: list[dict]) -> None:
+    """A pivot or pump fake with the ball happens before the holder's next pass or shot:
+    ``before_element`` is that element (None: at the end of the player's part), where
+    ``factors.WithBallFactor`` asks the sampler for the terminal."""
+    for k, step in enumerate(steps):
+        if step["motion"] not in WITH_BALL_LABELS:
+            continue
+        step["before_element"] = next(
+            (s["element"] for s in steps[k + 1:] if s["player"] == step["player"]
+             and s.get("element") is not None
+             and (elements[s["element"]]["type"] == "shoot"
+                  or elements[s["element"]].get("from") == step["player"])), None)
+
+
+REBOUND_HINT = ("the diagram cannot say it yet: a shot ends the ball (one holder at a time) "
+                "and no element catches a free ball; end the script with the shot, or start "
+                "a new script with the rebounder holding the ball")
+
+
+def _rebound_problems(parsed: ParsedScript, steps: list[dict],
+                      elements: list[dict]) -> list[Problem]:
+    """A reception no pass explains after a shot ("takes a shot ..., but the center grabs
+    the rebound") is a rebound: the ball is free after the shot and the rebounder catches
+    it. The diagram's one-holder check has no free ball (a shot ends it), so the play is
+    refused; this says why in the script's words instead of "two ball holders"."""
+    out, shot = [], False
+    for step in steps:
+        element = elements[step["element"]] if step.get("element") is not None else None
+        action = parsed.character(step["character"]).actions[step["key"][1]]
+        if shot and action.receives and step["motion"] in STILL_LABELS:
+            out.append(script_problem(
+                step["sentence"], step["word"], f"{step['character']}'s rebound after the "
+                "shot cannot be staged", hint=REBOUND_HINT, severity="error"))
+        shot = shot or (element is not None and element["type"] == "shoot")
+    return out
 
 
 START_PREPS = frozenset({"at", "on", "in", "from"})
@@ -411,6 +450,24 @@ def _start_place(actions: list[ScriptAction]) -> Target | None:
                      and not t.is_character), None)
         if here is not None:
             return here
+    return None
+
+
+def _placed_by_others(parsed: ParsedScript, name: str) -> Target | None:
+    """Where another character's action says ``name`` stands: "runs back to Leo at the
+    right elbow", "D1 and D2 trap him at half court" (a place beside the character the
+    action goes to or is done on), unless ``name``'s own actions go somewhere first."""
+    if any(t.prep in PATH_PREPS for a in parsed.character(name).actions for t in a.targets):
+        return None
+    for character in parsed.characters:
+        for action in character.actions:
+            if character.name == name or action.passive or (action.object != name and not any(
+                    t.is_character and t.name == name for t in action.targets)):
+                continue
+            here = next((t for t in action.targets if t.prep in START_PREPS
+                         and not t.is_character), None)
+            if here is not None:
+                return here
     return None
 
 
@@ -554,9 +611,14 @@ def _element_for(stage: _Stage, who: str, action: ScriptAction, label: str) -> d
     if label in WITH_BALL_LABELS:
         return None     # a pivot or pump fake with the ball: the grammar's, no element
     if label in FEINT_LABELS:
-        end = _target(stage, who, action)
-        if end is None:
+        # a feint is a step or two toward where it points ("fakes toward the basket"), not
+        # a run there: the player comes back or goes on with the next element
+        toward = _target(stage, who, action)
+        if toward is None or np.linalg.norm(toward - here) < 0.5:
             end = _forward(stage, who, FEINT_LENGTH)
+        else:
+            gap = toward - here
+            end = here + gap * min(1.0, FEINT_LENGTH / float(np.linalg.norm(gap)))
         stage.position[who] = end
         return {"type": "feint", "player": pid, "path": _path(here, end)}
     return None
