@@ -169,9 +169,29 @@ def extract_script(text: str, nlp: Any | None = None,
 
 # --------------------------------------------------------------------------- sentences
 def _read_sentence(sent: Any, s_index: int, state: _State, known: set[str]) -> None:
+    """Every action verb of one sentence, in word order, with its subject, object and
+    places (a sentence without one is a problem)."""
+    verbs, repaired = _sentence_verbs(sent, s_index, state, known)
+    if not verbs:
+        state.problems.append(_no_verb_problem(sent, s_index))
+        return
+    action_ids = {v.i for v in verbs}
+    order = _verb_order(verbs, action_ids)
+    subjects: dict[int, _Mention] = {}
+    state.sentence = s_index
+    for verb in sorted(verbs, key=lambda v: v.i):
+        _read_verb(verb, sent, s_index, state, known, _VerbContext(
+            repaired=verb.i in repaired, action_ids=action_ids, order=order[verb.i],
+            subjects=subjects))
+
+
+def _sentence_verbs(sent: Any, s_index: int, state: _State,
+                    known: set[str]) -> tuple[list[Any], set[int]]:
+    """The sentence's action verbs, and those the rules retagged from a noun (each said as
+    a warning). A player id is never a verb, though the small model may tag one so ("D3
+    guards A3"); light verbs, directions ("fakes left") and a play's name are none."""
     repaired = {t.i for t in sent if t._.mg_retagged and not (
         PLAYER_ID.match(t.text) or t.text in known)}
-    # a player id is never a verb, though the small model may tag one so ("D3 guards A3")
     verbs = [t for t in sent if t.i in repaired or (_is_verb(t) and not (
         PLAYER_ID.match(t.text) or t.text in known))]
     verbs = [v for v in verbs if not _is_light_verb(v) and not _is_direction(v, repaired)
@@ -180,92 +200,113 @@ def _read_sentence(sent: Any, s_index: int, state: _State, known: set[str]) -> N
         if t.i in repaired:
             state.problems.append(script_problem(
                 s_index, t.text, "tagged as a noun by the parser; read as a verb"))
-    if not verbs:
-        root = sent.root
-        word = root.text if root.pos_ in {"NOUN", "PROPN"} and root.tag_ in {"NNS", "NNP"} \
-            else ""
-        read_as = f" (the parser read '{word}' as a noun; reword it, e.g. a simpler verb)" \
-            if word else ""
+    return verbs, repaired
+
+
+def _no_verb_problem(sent: Any, s_index: int) -> Problem:
+    root = sent.root
+    word = root.text if root.pos_ in {"NOUN", "PROPN"} and root.tag_ in {"NNS", "NNP"} \
+        else ""
+    read_as = f" (the parser read '{word}' as a noun; reword it, e.g. a simpler verb)" \
+        if word else ""
+    return script_problem(s_index, word, f"no verb found in '{sent.text.strip()}'{read_as};"
+                          " nothing is animated for it", severity="error")
+
+
+@dataclass
+class _VerbContext:
+    """What reading one verb needs to know of its sentence."""
+
+    repaired: bool                     # retagged from a noun by the rules
+    action_ids: set[int]               # the sentence's action verbs
+    order: float                       # its place in time within the sentence
+    subjects: dict[int, _Mention]      # subjects of the verbs read so far
+
+
+def _read_verb(verb: Any, sent: Any, s_index: int, state: _State, known: set[str],
+               ctx: _VerbContext) -> None:
+    """One verb: its subject (carried over, resolved by the ball holder), object and
+    places, as actions of every member of the subject and the object's passive side."""
+    state.verb_terminal = _terminal_of(verb)
+    if ctx.repaired:
+        subject = _subject_of_repaired(verb, sent, ctx.subjects, state, s_index, known)
+    else:
+        subject = _subject_of(verb, state, s_index, known, ctx.subjects)
+    if subject is None:
         state.problems.append(script_problem(
-            s_index, word, f"no verb found in '{sent.text.strip()}'{read_as}; nothing is "
-            "animated for it", severity="error"))
+            s_index, verb.text, "no character does this; name who does it",
+            severity="error"))
         return
-    action_ids = {v.i for v in verbs}
-    order = _verb_order(verbs, action_ids)
-    subjects: dict[int, _Mention] = {}
-    state.sentence = s_index
-    for verb in sorted(verbs, key=lambda v: v.i):
-        state.verb_terminal = _terminal_of(verb)
-        if verb.i in repaired:
-            subject = _subject_of_repaired(verb, sent, subjects, state, s_index, known)
-        else:
-            subject = _subject_of(verb, state, s_index, known, subjects)
-        if subject is None:
-            state.problems.append(script_problem(
-                s_index, verb.text, "no character does this; name who does it",
-                severity="error"))
-            continue
-        subject = _ball_holder_subject(verb, subject, state, s_index, known)
-        subjects[verb.i] = _shared_subject(verb, subject, state, s_index, known)
-        if verb._.mg_action == NO_ACTION:
-            continue         # "picks up the ball, pivots ...": no motion, but the subject
-        members = subject.members if subject.is_group else (subject.name,)
-        if subject.is_group:
-            state.last_group = tuple(members)
-        for name in members:
-            state.mention(name)
-        roles = _object_and_targets(verb, sent, state, s_index, known, exclude=set(members),
-                                    action_ids=action_ids, repaired=verb.i in repaired)
-        obj, targets = roles.obj, roles.targets
-        if obj is None and state.verb_terminal == "pass" and any(
-                c.lower_ == "back" for c in verb.children):
-            # "hands it back", "gives it right back": to whoever passed to the subject
-            obj = state.passer_of.get(members[0])
-            roles.receives_thing = obj is not None
-        receiver_targets = [t for t in targets if not t.is_character]
-        if obj is not None and roles.obj_token >= 0 and state.verb_terminal == "pass":
-            # "passes at the top of the key to Jordan on the left wing": the place after
-            # the receiver is where the receiver catches, the one before where the pass is
-            receiver_targets = [t for t in receiver_targets if t.token > roles.obj_token
-                                and t.prep in RECEIVER_PREPS]
-            targets = [t for t in targets if t not in receiver_targets]
-        if obj is None and state.verb_terminal == "guard":
-            # "stays on him", "switches onto A1", "traps him at half court": the one guarded
-            marked = next((t for t in targets if t.is_character and t.prep in {
-                "on", "onto", "with"}), None)
-            if marked is not None:
-                obj, targets = marked.name, [t for t in targets if t is not marked]
-        if state.verb_terminal in {"run", "block"} and not any(
-                t.is_character for t in targets) and state.holder not in (None, *members) \
-                and (verb._.mg_action == "close out" or _lemma(verb) in {"collapse", "help"}):
-            # "D2 closes out": on the one with the ball
-            targets = [*targets, Target("on", state.holder, True)]
-        if state.verb_terminal == "block" and roles.thing in {None, "shot"} and obj is None \
-                and (state.holder or state.shooter) not in (None, *members):
-            # "jumps to block it / the shot": the shooter's
-            targets = [*targets, Target("on", state.holder or state.shooter, True)]
-        particle = next((c.lemma_.lower() for c in verb.children if c.dep_ == "prt"), None)
-        temporal = _temporal_of(verb, action_ids) + roles.temporal
-        lemma = _action_lemma(verb)
-        receives = _is_reception(verb, obj, targets, state, verb.i in repaired)
-        for name in members:
-            state.characters[name].actions.append(ScriptAction(
-                verb=lemma, sentence=s_index, token=verb.i, object=obj, targets=list(targets),
-                particle=particle, temporal=list(temporal), order=order[verb.i],
-                word=verb.text, receives=receives and not subject.is_group,
-                lexeme=verb._.mg_action))
-        if roles.thing and lemma in TRANSFER_VERBS:
-            state.handed.add(roles.thing)
-        _track_ball(state, members, obj, state.verb_terminal, receives)
-        if obj is not None and obj not in members:
-            state.mention(obj)
-            passive = _passive_side(lemma, roles.receives_thing)
-            if passive:
-                state.characters[obj].actions.append(ScriptAction(
-                    verb=passive, sentence=s_index, token=verb.i, object=members[0],
-                    targets=receiver_targets, passive=True,
-                    temporal=[("with", lemma)], order=order[verb.i] + 0.01, word=verb.text))
-        state.last_subjects.append(members[-1])
+    subject = _ball_holder_subject(verb, subject, state, s_index, known)
+    ctx.subjects[verb.i] = _shared_subject(verb, subject, state, s_index, known)
+    if verb._.mg_action == NO_ACTION:
+        return         # "picks up the ball, pivots ...": no motion, but the subject
+    members = subject.members if subject.is_group else (subject.name,)
+    if subject.is_group:
+        state.last_group = tuple(members)
+    for name in members:
+        state.mention(name)
+    roles = _object_and_targets(verb, sent, state, s_index, known, exclude=set(members),
+                                action_ids=ctx.action_ids, repaired=ctx.repaired)
+    receiver_targets = _resolve_roles(verb, roles, state, members)
+    lemma = _action_lemma(verb)
+    obj, targets = roles.obj, roles.targets
+    receives = _is_reception(verb, obj, targets, state, ctx.repaired)
+    particle = next((c.lemma_.lower() for c in verb.children if c.dep_ == "prt"), None)
+    temporal = _temporal_of(verb, ctx.action_ids) + roles.temporal
+    for name in members:
+        state.characters[name].actions.append(ScriptAction(
+            verb=lemma, sentence=s_index, token=verb.i, object=obj, targets=list(targets),
+            particle=particle, temporal=list(temporal), order=ctx.order,
+            word=verb.text, receives=receives and not subject.is_group,
+            lexeme=verb._.mg_action))
+    if roles.thing and lemma in TRANSFER_VERBS:
+        state.handed.add(roles.thing)
+    _track_ball(state, members, obj, state.verb_terminal, receives)
+    if obj is not None and obj not in members:
+        state.mention(obj)
+        passive = _passive_side(lemma, roles.receives_thing)
+        if passive:
+            state.characters[obj].actions.append(ScriptAction(
+                verb=passive, sentence=s_index, token=verb.i, object=members[0],
+                targets=receiver_targets, passive=True,
+                temporal=[("with", lemma)], order=ctx.order + 0.01, word=verb.text))
+    state.last_subjects.append(members[-1])
+
+
+def _resolve_roles(verb: Any, roles: "_Roles", state: _State,
+                   members: tuple[str, ...]) -> list[Target]:
+    """The object and places the words leave implicit, by what the verb does (``roles`` is
+    updated); returns the places where the object receives a handed ball."""
+    if roles.obj is None and state.verb_terminal == "pass" and any(
+            c.lower_ == "back" for c in verb.children):
+        # "hands it back", "gives it right back": to whoever passed to the subject
+        roles.obj = state.passer_of.get(members[0])
+        roles.receives_thing = roles.obj is not None
+    receiver_targets = [t for t in roles.targets if not t.is_character]
+    if roles.obj is not None and roles.obj_token >= 0 and state.verb_terminal == "pass":
+        # "passes at the top of the key to Jordan on the left wing": the place after
+        # the receiver is where the receiver catches, the one before where the pass is
+        receiver_targets = [t for t in receiver_targets if t.token > roles.obj_token
+                            and t.prep in RECEIVER_PREPS]
+        roles.targets = [t for t in roles.targets if t not in receiver_targets]
+    if roles.obj is None and state.verb_terminal == "guard":
+        # "stays on him", "switches onto A1", "traps him at half court": the one guarded
+        marked = next((t for t in roles.targets if t.is_character and t.prep in {
+            "on", "onto", "with"}), None)
+        if marked is not None:
+            roles.obj = marked.name
+            roles.targets = [t for t in roles.targets if t is not marked]
+    if state.verb_terminal in {"run", "block"} and not any(
+            t.is_character for t in roles.targets) and state.holder not in (None, *members) \
+            and (verb._.mg_action == "close out" or _lemma(verb) in {"collapse", "help"}):
+        # "D2 closes out": on the one with the ball
+        roles.targets = [*roles.targets, Target("on", state.holder, True)]
+    if state.verb_terminal == "block" and roles.thing in {None, "shot"} and roles.obj is None \
+            and (state.holder or state.shooter) not in (None, *members):
+        # "jumps to block it / the shot": the shooter's
+        roles.targets = [*roles.targets, Target("on", state.holder or state.shooter, True)]
+    return receiver_targets
 
 
 BALL_TERMINALS = frozenset({"shoot", "layup", "pass", "dribble", "fake_shot", "pivot_left",
