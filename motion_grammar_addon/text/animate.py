@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import logging
 import math
-import re
 import time
 from dataclasses import dataclass, field
 from typing import Callable, Iterable, Mapping
@@ -37,8 +36,6 @@ WORD_WEIGHT = 1.0
 CERTAIN = 0.9            # P(label | verb) above which the relabelling jump leaves a verb
 LOCAL_WEIGHT = 1.0
 GLOBAL_WEIGHT = 1.0
-# How the diagram checks name an element: "element 2 (shoot Jerry)", "element 0 (pass A1->A2)".
-ELEMENT_REF = re.compile(r"element (\d+)(?: \([^()]*\))?")
 PLAY_HINT = ("each problem names the sentence and the word it comes from: reword those "
              "sentences so that one player has the ball at a time (who passes to whom, who "
              "shoots last)")
@@ -59,35 +56,23 @@ class ScriptPlayError(TextError):
                          f"{'s' if n != 1 else ''})", hint=hint)
 
 
-def in_script_words(message: str, staging: Staging, at: int | None = None) -> str:
-    """A diagram message with every element named by the script words it came from:
-    "element 2 (shoot Jerry) ends the ball" -> "'shoots' (Jerry's shoot, sentence 3) ends
-    the ball"; element ``at`` (where the problem is placed) by its short name ("Jerry's
-    shoot"); elements the staging does not know keep their diagram name."""
-    def name(match: re.Match) -> str:
-        index = int(match.group(1))
-        return staging.describe_element(index, short=index == at) or match.group(0)
-    return ELEMENT_REF.sub(name, message)
-
-
 def play_problems(problems: Iterable, staging: Staging) -> list[Problem]:
-    """Diagram problems (``problems.Problem``) as script problems: each at the sentence and
-    word of its element, else of the first element it names (sentence 1 when none)."""
+    """Diagram problems (``problems.Problem``) as script problems: the same record, placed
+    at the sentence and word its element was staged from and named by those words in
+    front ("A1's shoot: A1 shoots while ..."); the diagram's own text and hint are kept
+    as they are (a problem about no staged element is placed at sentence 1)."""
     out = []
     for problem in problems:
-        element = getattr(problem, "element", None)
-        message = problem.message if hasattr(problem, "message") else str(problem)
-        if getattr(problem, "hint", ""):
-            message = f"{message}. Fix: {problem.hint}"
-        if element is not None and staging.element_source(element) is not None:
-            message = f"{staging.describe_element(element, short=True)}: {message}"
-        named = [element] if element is not None else []
-        named += [int(m.group(1)) for m in ELEMENT_REF.finditer(message)]
-        at = next((k for k in named if staging.element_source(k) is not None), None)
-        first = staging.element_source(at) if at is not None else None
-        out.append(script_problem(first["sentence"] if first else 0,
-                                  first["word"] if first else "",
-                                  in_script_words(message, staging, at), severity="error"))
+        if not isinstance(problem, Problem):
+            problem = Problem(str(problem))
+        step = staging.element_source(problem.element) if problem.element is not None \
+            else None
+        message = problem.message
+        if step is not None:
+            message = f"{staging.describe_element(problem.element, short=True)}: {message}"
+        out.append(Problem(message, hint=problem.hint, element=problem.element,
+                           player=problem.player, sentence=step["sentence"] if step else 0,
+                           word=(step["word"] or None) if step else None, severity="error"))
     return out
 
 
@@ -152,8 +137,9 @@ def missing_actions(parsed: ParsedScript, staging: Staging,
             elif plan is not None:
                 out.append(script_problem(
                     step["sentence"], step["word"], f"{step['character']}'s {step['verb']} "
-                    f"({step['motion']}) is not in the scene: the diagram has no element for "
-                    "it and the sampler did not place one", severity="error",
+                    f"({step['motion']}) is not in the scene: the sampler did not place it "
+                    "before the time limit (a pivot or pump fake has no diagram element; the "
+                    "scene asks for it through factors.WithBallFactor)", severity="error",
                     hint="animate again with another seed or a longer time limit"))
             continue
         # a defender's guard, block or push is acted by the grammar's defence, not an element
@@ -208,6 +194,129 @@ def _energy(result, staging: Staging) -> float:
             + LOCAL_WEIGHT * factors.local + GLOBAL_WEIGHT * factors.global_)
 
 
+@dataclass
+class _Run:
+    """One staged and sampled scene of the script under one labelling."""
+
+    staging: Staging
+    result: object              # synthesis.SynthesisResult
+    labels: dict
+
+    @property
+    def energy(self) -> float:
+        return _energy(self.result, self.staging)
+
+    def better_than(self, other: "_Run") -> bool:
+        """Feasible beats infeasible; else the lower -log P."""
+        if self.result.feasible != other.result.feasible:
+            return bool(self.result.feasible)
+        return self.energy < other.energy
+
+
+@dataclass
+class _Sampler:
+    """Stages the script under a labelling and samples its scene (what every relabelling
+    jump repeats)."""
+
+    parsed: ParsedScript
+    mapper: VerbMapper
+    library: object
+    grammar: object
+    scene: Mapping[str, tuple[float, float]] | None
+    seed: int
+    name: str
+    progress: Callable | None
+    cancel: CancelToken | None
+
+    def run(self, labels: dict, limit: float, init_plan: dict | None = None) -> _Run:
+        from ..synthesis import synthesize
+        staging = stage_script(self.parsed, self.mapper, self.scene, labels, name=self.name)
+        try:
+            result = synthesize(staging.diagram, self.library, self.grammar, seed=self.seed,
+                                time_limit=limit, chains=2, init=init_plan,
+                                progress=self.progress, cancel=self.cancel,
+                                extra_factors=word_factors(staging, self.grammar),
+                                gaits=staging.gaits)
+        except DiagramError as exc:
+            raise ScriptPlayError([p for p in staging.problems if p.severity == "error"]
+                                  + play_problems(exc.problems or [exc.message], staging)) \
+                from exc
+        return _Run(staging, result, labels)
+
+
+def _read(text: str, parsed: ParsedScript | None,
+          known_characters: Iterable[str]) -> ParsedScript:
+    """The script read (unless the caller read it), refused when nobody does anything."""
+    if parsed is None:
+        parsed = extract_script(text, known_characters=known_characters)
+    if not any(c.actions for c in parsed.characters):
+        raise TextError("the script has no action a character can perform",
+                        hint="; ".join(str(p) for p in parsed.problems) or
+                        "write sentences like 'A1 passes the ball to A2.'")
+    return parsed
+
+
+def _relabel(sampler: _Sampler, first: _Run, jumps: int, deadline: float,
+             rng: np.random.Generator, cancel: CancelToken | None) -> tuple[_Run, dict]:
+    """The Q_w jumps: redraw one uncertain verb's label from its posterior, re-stage and
+    re-sample, accept by Metropolis-Hastings; returns the best scene and the counts."""
+    best = current = first
+    stats = {"proposed": 0, "accepted": 0}
+    # Q_w redraws only uncertain verbs: a label the posterior gives >= 0.9 would be
+    # proposed away rarely and accepted less (and each jump costs a whole re-sampling)
+    choices = [k for k, v in first.labels.items() if len(v[3]) > 1 and v[1] < CERTAIN]
+    if first.result.feasible and not choices:
+        return best, stats
+    for _ in range(jumps):
+        if not choices or (cancel is not None and cancel.cancelled):
+            break
+        remaining = deadline - time.perf_counter()
+        if remaining < 0.5:
+            break
+        key = choices[int(rng.integers(len(choices)))]
+        label, p, post, allowed = current.labels[key]
+        pick = int(rng.choice(len(allowed), p=post))
+        if allowed[pick] == label:
+            continue
+        proposal = dict(current.labels)
+        proposal[key] = (allowed[pick], float(post[pick]), post, allowed)
+        stats["proposed"] += 1
+        try:
+            candidate = sampler.run(proposal, remaining / (jumps - stats["proposed"] + 1))
+        except (TextError, SynthesisError) as exc:
+            log.info("relabelling %s as %s gives no play: %s", key, allowed[pick], exc)
+            continue
+        # q(old | new) / q(new | old) = P(old label) / P(new label) under the same posterior
+        log_q = math.log(max(p, 1e-12)) - math.log(max(float(post[pick]), 1e-12))
+        delta = candidate.energy - current.energy
+        if math.log(max(rng.random(), 1e-300)) < -delta + log_q:
+            current = candidate
+            stats["accepted"] += 1
+            if candidate.better_than(best):
+                best = candidate
+    return best, stats
+
+
+def _script_result(text: str, parsed: ParsedScript, run: _Run, clip_problems: list[Problem],
+                   started: float, stats: dict) -> ScriptResult:
+    """The plan with its ``text`` section, and every problem of reading, staging and the
+    scene."""
+    staging, result = run.staging, run.result
+    scene_problems = [] if result.feasible else violation_problems(result.plan, staging)
+    problems = parsed.problems + clip_problems + staging.problems + scene_problems
+    plan = dict(result.plan)
+    plan["text"] = {"script": text, "sentences": parsed.sentences,
+                    "chains": parsed.to_json()["characters"], "choices": staging.choices,
+                    "places": staging.places, "domain": staging.domain,
+                    "f_word": round(staging.f_word_energy, 6),
+                    **scene_factors(result.plan, staging).to_json(),
+                    "problems": [p.to_dict() for p in problems]}
+    return ScriptResult(plan=plan, parsed=parsed, staging=staging, problems=problems,
+                        feasible=result.feasible, seconds=time.perf_counter() - started,
+                        energy=run.energy, relabels=stats,
+                        missing=missing_actions(parsed, staging, result.plan))
+
+
 def animate_script(text: str, library, *, grammar="basketball",
                    scene: Mapping[str, tuple[float, float]] | None = None,
                    priors: Mapping[str, MotionPrior] | None = None, seed: int = 0,
@@ -220,91 +329,18 @@ def animate_script(text: str, library, *, grammar="basketball",
     script (incremental update after an edit); ``known_characters`` always count as
     characters (those already in the scene); ``parsed`` is ``text`` already read (the
     Script panel reads once, for its places and for this)."""
-    from ..synthesis import synthesize
     started = time.perf_counter()
     if progress is not None:
         progress(Progress("reading the script", 0.0, stage="reading"))
-    if parsed is None:
-        parsed = extract_script(text, known_characters=known_characters)
-    sampling = _as_progress(progress)
-    if not any(c.actions for c in parsed.characters):
-        raise TextError("the script has no action a character can perform",
-                        hint="; ".join(str(p) for p in parsed.problems) or
-                        "write sentences like 'A1 passes the ball to A2.'")
+    parsed = _read(text, parsed, known_characters)
     if mapper is None:
         mapper = VerbMapper(sorted(library.terminals()))
-    rng = np.random.default_rng(seed)
     labels = choose_labels(parsed, mapper, priors)
     clip_problems = _missing_clip_problems(parsed, labels, mapper, library)
     jumps = max(0, relabel_jumps)
-    first_share = 0.6 if jumps else 1.0      # the first scene gets most of the time
-
-    def run(current_labels, limit, init_plan=None):
-        staging = stage_script(parsed, mapper, scene, current_labels, name=name)
-        try:
-            result = synthesize(staging.diagram, library, grammar, seed=seed,
-                                time_limit=limit, chains=2, init=init_plan,
-                                progress=sampling, cancel=cancel,
-                                extra_factors=word_factors(staging, grammar),
-                                gaits=staging.gaits)
-        except DiagramError as exc:
-            raise ScriptPlayError([p for p in staging.problems if p.severity == "error"]
-                                  + play_problems(exc.problems or [exc.message], staging)) \
-                from exc
-        return staging, result
-
-    staging, result = run(labels, time_limit * first_share, init)
-    best = (staging, result, labels)
-    current = best
-    stats = {"proposed": 0, "accepted": 0}
-    # Q_w redraws only uncertain verbs: a label the posterior gives >= 0.9 would be
-    # proposed away rarely and accepted less (and each jump costs a whole re-sampling)
-    choices = [k for k, v in labels.items() if len(v[3]) > 1 and v[1] < CERTAIN]
-    if result.feasible and not choices:
-        jumps = 0
-    for _ in range(jumps):
-        if not choices or (cancel is not None and cancel.cancelled):
-            break
-        remaining = time_limit - (time.perf_counter() - started)
-        if remaining < 0.5:
-            break
-        key = choices[int(rng.integers(len(choices)))]
-        label, p, post, allowed = current[2][key]
-        pick = int(rng.choice(len(allowed), p=post))
-        if allowed[pick] == label:
-            continue
-        proposal = dict(current[2])
-        proposal[key] = (allowed[pick], float(post[pick]), post, allowed)
-        stats["proposed"] += 1
-        try:
-            staging2, result2 = run(proposal, remaining / (jumps - stats["proposed"] + 1))
-        except (TextError, SynthesisError) as exc:
-            log.info("relabelling %s as %s gives no play: %s", key, allowed[pick], exc)
-            continue
-        # q(old | new) / q(new | old) = P(old label) / P(new label) under the same posterior
-        log_q = math.log(max(p, 1e-12)) - math.log(max(float(post[pick]), 1e-12))
-        delta = _energy(result2, staging2) - _energy(current[1], current[0])
-        if math.log(max(rng.random(), 1e-300)) < -delta + log_q:
-            current = (staging2, result2, proposal)
-            stats["accepted"] += 1
-            if (not best[1].feasible and result2.feasible) or (
-                    result2.feasible == best[1].feasible
-                    and _energy(result2, staging2) < _energy(best[1], best[0])):
-                best = current
-    staging, result, _ = best
-    scene_problems = [] if result.feasible else violation_problems(result.plan, staging)
-    missing = missing_actions(parsed, staging, result.plan)
-    plan = dict(result.plan)
-    plan["text"] = {"script": text, "sentences": parsed.sentences,
-                    "chains": parsed.to_json()["characters"], "choices": staging.choices,
-                    "places": staging.places, "domain": staging.domain,
-                    "f_word": round(staging.f_word_energy, 6),
-                    **scene_factors(result.plan, staging).to_json(),
-                    "problems": [p.to_dict() for p in parsed.problems + clip_problems
-                                 + staging.problems + scene_problems]}
-    return ScriptResult(plan=plan, parsed=parsed, staging=staging,
-                        problems=parsed.problems + clip_problems + staging.problems
-                        + scene_problems,
-                        feasible=result.feasible, seconds=time.perf_counter() - started,
-                        energy=_energy(result, staging), relabels=stats,
-                        missing=missing)
+    sampler = _Sampler(parsed, mapper, library, grammar, scene, seed, name,
+                       _as_progress(progress), cancel)
+    first = sampler.run(labels, time_limit * (0.6 if jumps else 1.0), init)  # most of the time
+    best, stats = _relabel(sampler, first, jumps, started + time_limit,
+                           np.random.default_rng(seed), cancel)
+    return _script_result(text, parsed, best, clip_problems, started, stats)

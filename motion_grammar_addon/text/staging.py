@@ -314,7 +314,26 @@ def stage_script(parsed: ParsedScript, mapper: VerbMapper,
     """The diagram for a parsed script (see the module docstring)."""
     labels = labels if labels is not None else choose_labels(parsed, mapper)
     stage = _Stage(parsed, scene or {})
-    # Teams: defenders by id (D1) or by role (guards someone, is screened or pushed).
+    _assign_teams(stage, parsed, labels)
+    _start_spots(stage, parsed)
+    players = [{"id": _player_id(c.name), "team": stage.teams[c.name],
+                "at": [round(float(v), 3) for v in stage.position[c.name]]}
+               for c in parsed.characters]
+    for p, c in zip(players, parsed.characters):
+        if c.name in stage.marks:
+            p["marks"] = _player_id(stage.marks[c.name])
+    choices, steps = _stage_actions(stage, parsed, labels)
+    _mark_with_ball_stretches(steps, stage.elements)
+    stage.problems += _rebound_problems(parsed, steps, stage.elements)
+    diagram = {"format": "motion-grammar/diagram@1", "name": name, "court": "fiba-half",
+               "players": players, "elements": stage.elements}
+    return Staging(diagram, choices, steps, stage.problems, stage.places,
+                   "basketball" if is_basketball(parsed) else "everyday")
+
+
+def _assign_teams(stage: _Stage, parsed: ParsedScript, labels: Mapping) -> None:
+    """Teams: defenders by id (D1) or by role (guards someone, is screened or pushed), and
+    whom each defender marks."""
     for character in parsed.characters:
         team = stage.lexicon.roles.get(character.name.lower(), "offense")
         if re.match(r"^D\d", character.name):
@@ -330,7 +349,11 @@ def stage_script(parsed: ParsedScript, mapper: VerbMapper,
                 stage.marks.setdefault(who, action.object)
             else:
                 stage.teams[action.object] = "defense"
-    # Start spots: named in the scene, else standard offensive spots, defenders beside marks.
+
+
+def _start_spots(stage: _Stage, parsed: ParsedScript) -> None:
+    """Start spots: named in the scene, where the script first places a character, else
+    standard offensive spots, defenders between their mark and the rim."""
     spots = iter(OFFENSE_SPOTS)
     for character in parsed.characters:
         key = canonical_place(character.name)
@@ -343,28 +366,30 @@ def stage_script(parsed: ParsedScript, mapper: VerbMapper,
         elif stage.teams[character.name] == "offense":
             stage.position[character.name] = np.asarray(next(spots, (0.0, 9.0)), float)
     for character in parsed.characters:
-        if character.name in stage.position:
-            continue
-        partner = "A" + character.name[1:] if re.match(r"^D\d", character.name) else None
-        mark = stage.marks.get(character.name) or (
-            partner if partner in stage.position else None) or next(
-            (c.name for c in parsed.characters if stage.teams[c.name] == "offense"), None)
-        at = stage.position.get(mark, np.array([0.0, 6.0]))
-        toward_rim = -at / max(np.linalg.norm(at), 1e-6)
-        # two defenders on one player ("D3 and D4 trap him") stand side by side
-        sharing = sum(1 for d, m in stage.marks.items() if m == mark and d in stage.position
-                      and d != character.name)
-        side = np.array([-toward_rim[1], toward_rim[0]]) * 0.9 * (1 if sharing % 2 else -1) \
-            * bool(sharing or sum(m == mark for m in stage.marks.values()) > 1)
-        stage.position[character.name] = at + 1.2 * toward_rim + side
+        if character.name not in stage.position:
+            stage.position[character.name] = _defender_spot(stage, parsed, character.name)
     _spread(stage, [c.name for c in parsed.characters])
-    players = [{"id": _player_id(c.name), "team": stage.teams[c.name],
-                "at": [round(float(v), 3) for v in stage.position[c.name]]}
-               for c in parsed.characters]
-    for p, c in zip(players, parsed.characters):
-        if c.name in stage.marks:
-            p["marks"] = _player_id(stage.marks[c.name])
-    # Elements in script order (sentence, then the reader's order within it).
+
+
+def _defender_spot(stage: _Stage, parsed: ParsedScript, name: str) -> np.ndarray:
+    """Between the marked player (``Dk`` marks ``Ak``, else the first offensive player) and
+    the rim; two defenders on one player ("D3 and D4 trap him") side by side."""
+    partner = "A" + name[1:] if re.match(r"^D\d", name) else None
+    mark = stage.marks.get(name) or (partner if partner in stage.position else None) or next(
+        (c.name for c in parsed.characters if stage.teams[c.name] == "offense"), None)
+    at = stage.position.get(mark, np.array([0.0, 6.0]))
+    toward_rim = -at / max(np.linalg.norm(at), 1e-6)
+    sharing = sum(1 for d, m in stage.marks.items() if m == mark and d in stage.position
+                  and d != name)
+    side = np.array([-toward_rim[1], toward_rim[0]]) * 0.9 * (1 if sharing % 2 else -1) \
+        * bool(sharing or sum(m == mark for m in stage.marks.values()) > 1)
+    return at + 1.2 * toward_rim + side
+
+
+def _stage_actions(stage: _Stage, parsed: ParsedScript,
+                   labels: Mapping) -> tuple[list[dict], list[dict]]:
+    """Elements in script order (sentence, then the reader's order within it): per action
+    its choice (verb, label, P) and its step (what was staged from which words)."""
     timeline = sorted(((a.sentence, a.order, c.name, k) for c in parsed.characters
                        for k, a in enumerate(c.actions) if not a.passive))
     choices, steps = [], []
@@ -392,12 +417,7 @@ def stage_script(parsed: ParsedScript, mapper: VerbMapper,
                       "at": [round(float(v), 3) for v in stage.position[who]],
                       "object_at": [round(float(v), 3) for v in stage.position[action.object]]
                       if action.object in stage.position else None})
-    _mark_with_ball_stretches(steps, stage.elements)
-    stage.problems += _rebound_problems(parsed, steps, stage.elements)
-    diagram = {"format": "motion-grammar/diagram@1", "name": name, "court": "fiba-half",
-               "players": players, "elements": stage.elements}
-    return Staging(diagram, choices, steps, stage.problems, stage.places,
-                   "basketball" if is_basketball(parsed) else "everyday")
+    return choices, steps
 
 
 def _mark_with_ball_stretches(steps: list[dict], elements: list[dict]) -> None:

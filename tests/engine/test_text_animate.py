@@ -149,8 +149,9 @@ def test_a_script_may_end_with_the_ball_held(text, receiver, sample_library, lib
 
 def test_an_impossible_play_is_reported_at_the_sentence_and_word(sample_library,
                                                                  library_mapper):
-    """A1 shoots after giving the ball away: the problem is placed at 'shoots' in sentence 2
-    and names the pass by its words, not by diagram element numbers."""
+    """A1 shoots after giving the ball away: the problem is the diagram's record placed at
+    'shoots' in sentence 2 (its element, sentence and word set, nothing parsed back out of
+    the message), named by its words, with the diagram's fix as the hint."""
     with pytest.raises(ScriptPlayError) as info:
         animate_script("A1 passes the ball to A2. A1 shoots from the wing.", sample_library,
                        mapper=library_mapper, time_limit=2.0)
@@ -158,10 +159,13 @@ def test_an_impossible_play_is_reported_at_the_sentence_and_word(sample_library,
     assert isinstance(exc, TextError) and len(exc.script_problems) == 1
     problem = exc.script_problems[0]
     assert (problem.sentence, problem.word) == (1, "shoots")
-    assert "A1's shoot" in problem.message and "'passes' (A1's pass, sentence 1)" in \
+    assert problem.message.startswith("A1's shoot: ") and "two ball holders" in \
         problem.message
-    assert "Fix:" in problem.message and "element " not in problem.message
-    assert exc.problems == [str(problem)]
+    staging = stage_script(extract_script("A1 passes the ball to A2. A1 shoots from the "
+                                          "wing."), library_mapper)
+    assert staging.diagram["elements"][problem.element]["type"] == "shoot"
+    assert problem.player == "A1" and "pass from A2 to A1" in problem.hint
+    assert problem.severity == "error" and exc.problems == [str(problem)]
 
 
 def test_two_elements_of_the_same_verb_are_told_apart_by_their_sentences(library_mapper):
