@@ -39,6 +39,27 @@ FIVE = ("A1 dribbles to the wing. A3 sets a screen on D2. A2 cuts to the basket.
         "A1 passes the ball to A2. A2 lays it in.")
 
 
+# The parts of a cold start, timed inside one new process (as `text animate` runs them).
+COLD_PHASES = """
+import sys, time
+t0 = time.perf_counter()
+from motion_grammar_addon.text.nlp import load_pipeline
+nlp = load_pipeline(); t1 = time.perf_counter()
+from motion_grammar_addon.library import default_library_path, load_library
+library = load_library(default_library_path()); t2 = time.perf_counter()
+from motion_grammar_addon.text import VerbMapper
+mapper = VerbMapper(sorted(library.terminals())); t3 = time.perf_counter()
+from motion_grammar_addon.text.animate import animate_script
+from motion_grammar_addon.text.extract import extract_script
+parsed = extract_script(open(sys.argv[1]).read()); t4 = time.perf_counter()
+result = animate_script(parsed and open(sys.argv[1]).read(), library, mapper=mapper,
+                        parsed=parsed); t5 = time.perf_counter()
+print(f"spaCy import + model + rules {t1 - t0:.2f} s, library {t2 - t1:.2f} s, word vectors "
+      f"{t3 - t2:.2f} s, reading {t4 - t3:.2f} s, staging + sampling {t5 - t4:.2f} s "
+      f"({'feasible' if result.feasible else 'infeasible'})")
+"""
+
+
 def feasibility(library, mapper, time_limit: float) -> None:
     """Animate every script of every set; count feasible scenes and, among them, those
     whose chains are read exactly as annotated (a misread script can still give a feasible,
@@ -120,9 +141,12 @@ def speed(library, mapper) -> None:
             cold.append(time.perf_counter() - t)
             if res.returncode != 0:
                 print(res.stderr[-2000:])
+        phases = subprocess.run([sys.executable, "-c", COLD_PHASES, str(script)], env=env,
+                                capture_output=True, text=True)
     print(f"\ncold command line, five sentences: {', '.join(f'{c:.2f}' for c in cold)} s "
-          f"(min {min(cold):.2f} s; a bare 'import numpy' process {min(base):.2f} s, ratio "
-          f"{min(cold) / min(base):.1f}x)")
+          f"(min {min(cold):.2f} s, goal 4 s; a bare 'import numpy' process {min(base):.2f} s,"
+          f" ratio {min(cold) / min(base):.1f}x)")
+    print(f"  where a cold process spends it: {phases.stdout.strip() or phases.stderr[-500:]}")
     animate_script("A1 passes to A2.", library, mapper=mapper, time_limit=2.0)   # warm-up
     warm, synth = [], []
     for seed in range(3):
@@ -133,7 +157,8 @@ def speed(library, mapper) -> None:
         t = time.perf_counter()
         synthesize(diagram, library, "basketball", seed=seed, time_limit=5.0, chains=2)
         synth.append(time.perf_counter() - t)
-    print(f"warm (inside Blender), five sentences: {', '.join(f'{w:.2f}' for w in warm)} s; "
+    print(f"warm (inside Blender), five sentences: {', '.join(f'{w:.2f}' for w in warm)} s "
+          f"(min {min(warm):.2f} s, goal 2 s); "
           f"synthesising the staged diagram alone {', '.join(f'{s:.2f}' for s in synth)} s "
           f"(ratio {sum(warm) / sum(synth):.2f}); last scene "
           f"{'feasible' if result.feasible else 'infeasible'}")

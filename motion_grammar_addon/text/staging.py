@@ -522,7 +522,8 @@ def _move_to(stage: _Stage, who: str, target: Target, sentence: int) -> dict | N
     if np.linalg.norm(end - here) <= REACH_DISTANCE:
         return None
     stage.position[who] = end
-    return {"type": "move", "player": _player_id(who), "path": _path(here, end)}
+    return {"type": "move", "player": _player_id(who), "path": _path_around(stage, who, here,
+                                                                             end)}
 
 
 def _screen_for(stage: _Stage, who: str, action: ScriptAction) -> dict | None:
@@ -595,6 +596,37 @@ def _path(start: np.ndarray, end: np.ndarray) -> list[list[float]]:
     return [[round(float(v), 3) for v in pt] for pt in (start, mid, end)]
 
 
+CLEARANCE = 1.2          # metres a moving player keeps from where the others stand
+MAX_BEND = 3.0           # metres the middle of a path may go aside
+
+
+def _path_around(stage: _Stage, who: str, start: np.ndarray,
+                 end: np.ndarray) -> list[list[float]]:
+    """A move's path bent around the players standing on its straight line ("A2 cuts to
+    the basket" past the defender between A2 and the rim): the middle point goes aside,
+    on the side of the line the nearest such player is not on, far enough to clear it."""
+    gap = end - start
+    length = float(np.linalg.norm(gap))
+    if length < 1e-6:
+        return _path(start, end)
+    along, normal = gap / length, np.array([-gap[1], gap[0]]) / length
+    bend, sign = 0.0, 1.0
+    for name, at in stage.position.items():
+        u = float(np.dot(at - start, along))
+        if name == who or not 0.3 <= u <= length - 0.3 or \
+                np.linalg.norm(at - end) < CLEARANCE:
+            continue
+        side = float(np.dot(at - start, normal))
+        # the path through the bent middle point is aside by bend * u / (length / 2) there
+        need = (CLEARANCE - abs(side)) * (length / 2) / min(u, length - u)
+        if abs(side) < CLEARANCE and need > bend:
+            bend, sign = need, (1.0 if side >= 0 else -1.0)
+    if bend == 0.0:
+        return _path(start, end)
+    mid = (start + end) / 2 - normal * sign * min(bend, MAX_BEND)
+    return [[round(float(v), 3) for v in pt] for pt in (start, mid, end)]
+
+
 def _forward(stage: _Stage, who: str, length: float) -> np.ndarray:
     here = stage.position[who]
     direction = -here / max(np.linalg.norm(here), 1e-6)          # toward the rim
@@ -612,7 +644,7 @@ def _element_for(stage: _Stage, who: str, action: ScriptAction, label: str) -> d
         if np.linalg.norm(end - here) < 0.5:
             return None
         stage.position[who] = end
-        return {"type": "move", "player": pid, "path": _path(here, end)}
+        return {"type": "move", "player": pid, "path": _path_around(stage, who, here, end)}
     if label == "pass" and action.object:
         return {"type": "pass", "from": pid, "to": _player_id(action.object)}
     if label in SHOT_LABELS:

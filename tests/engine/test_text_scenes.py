@@ -1,0 +1,77 @@
+"""From read scripts to feasible scenes (issue 18): what made correctly read scripts of the
+blind writer's tuning half infeasible or incomplete, each on new scripts written for these
+tests (none of them in any script set): pivots and pump fakes with the ball, feints, a
+character placed by another's words, a rebound after a shot."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from motion_grammar_addon.text import extract_script
+from motion_grammar_addon.text.animate import ScriptPlayError, animate_script
+from motion_grammar_addon.text.factors import with_ball_wanted
+from motion_grammar_addon.text.staging import stage_script
+
+
+def _tokens(plan: dict, player: str) -> list[str]:
+    return next(p["action_string"] for p in plan["players"] if p["id"] == player)
+
+
+@pytest.mark.parametrize("text, player, terminal", [
+    ("Rosa passes to Ben at the left elbow. Ben pivots left and shoots.", "Ben",
+     "pivot_left"),
+    ("Ben catches it in the right corner, spins and lays it in.", "Ben", "pivot_right"),
+])
+def test_a_pivot_with_the_ball_is_in_the_scene(text, player, terminal, sample_library,
+                                               library_mapper):
+    """The diagram has no element for a pivot with the ball; the with-ball factor asks the
+    sampler for it in the holder's stretch before the shot, and the scene acts it."""
+    result = animate_script(text, sample_library, mapper=library_mapper, seed=0,
+                            time_limit=8.0, relabel_jumps=0)
+    tokens = _tokens(result.plan, player)
+    assert result.feasible and not result.missing, (result.plan["violations"],
+                                                    [str(m) for m in result.missing])
+    shot = max(i for i, t in enumerate(tokens) if t in {"shoot", "layup"})
+    assert terminal in tokens[:shot], tokens
+
+
+def test_the_stretch_of_a_pivot_ends_at_the_holders_next_pass(library_mapper):
+    staging = stage_script(extract_script(
+        "Rosa passes to Ben. Ben pivots right and passes to Ivy. Ivy shoots."), library_mapper)
+    elements = staging.diagram["elements"]
+    (player, before), wanted = next(iter(with_ball_wanted(staging).items()))
+    assert player == "Ben" and wanted == {"pivot_right": 1}
+    assert elements[before] == {"type": "pass", "from": "Ben", "to": "Ivy"}
+
+
+def test_a_feint_is_a_short_step_toward_its_target(library_mapper):
+    """'fakes toward the basket' from the top used to be a feint path all the way to the
+    rim (7 m), which no feint clip follows."""
+    staging = stage_script(extract_script(
+        "Ben fakes toward the basket and cuts to the right wing."), library_mapper)
+    feint = next(e for e in staging.diagram["elements"] if e["type"] == "feint")
+    start, end = np.asarray(feint["path"][0]), np.asarray(feint["path"][-1])
+    assert 0.5 <= np.linalg.norm(end - start) <= 1.6
+    assert np.linalg.norm(end) < np.linalg.norm(start)          # toward the rim
+
+
+def test_a_character_stands_where_anothers_words_place_it(library_mapper):
+    """'runs back to Leo at the right elbow': Leo stands at the right elbow (the offense's
+    right, -x), so the defender's run ends at the player it now guards."""
+    staging = stage_script(extract_script(
+        "Rosa dribbles to the top of the key. D1 runs back to Ben at the right elbow. "
+        "Rosa passes to Ben."), library_mapper)
+    ben = next(p for p in staging.diagram["players"] if p["id"] == "Ben")
+    assert np.allclose(ben["at"], [-2.45, 4.225], atol=0.6), ben
+
+
+def test_a_rebound_after_a_shot_is_told_as_such(sample_library, library_mapper):
+    """The diagram's one-holder check ends the ball at a shot; the rebound is reported at
+    its own words with what to do, before the diagram's 'two ball holders'."""
+    with pytest.raises(ScriptPlayError) as info:
+        animate_script("Ben shoots from the left corner. Ivy grabs the rebound and lays it "
+                       "in.", sample_library, mapper=library_mapper, time_limit=2.0)
+    first = info.value.script_problems[0]
+    assert (first.sentence, first.word) == (1, "grabs")
+    assert "rebound" in first.message and "a shot ends the ball" in first.hint
