@@ -115,6 +115,10 @@ def produced_actions(parsed: ParsedScript, staging: Any, labels: dict) -> list[d
                     step is not None and step["player"] in defenders:
                 # the annotation's object of a defender's run/block: who it goes at
                 obj = next((t.name for t in action.targets if t.is_character), None)
+            if obj is None and terminal == "screen" and step is not None and \
+                    step.get("element") is not None:
+                # "sets a pick for Sam": the scene's screen is on Sam's defender
+                obj = staging.diagram["elements"][step["element"]].get("on")
             if terminal == "guard" and step is not None and step.get("object_at"):
                 at = step["object_at"]      # a defender guards where the mark is
             out.append({"character": character_key(character.name), "terminal": terminal,

@@ -271,7 +271,45 @@ def _read_verb(verb: Any, sent: Any, s_index: int, state: _State, known: set[str
                 verb=passive, sentence=s_index, token=verb.i, object=members[0],
                 targets=receiver_targets, passive=True,
                 temporal=[("with", lemma)], order=ctx.order + 0.01, word=verb.text))
+    _implied_by_phrase(verb, s_index, state, members, obj, ctx.order)
     state.last_subjects.append(members[-1])
+
+
+SCREEN_NOUNS = frozenset({"screen", "pick"})
+SHOT_NOUNS = {"layup": "layup", "lay-up": "layup", "dunk": "dunk", "shot": "shoot",
+              "jumper": "shoot", "three": "shoot"}
+
+
+def _implied_by_phrase(verb: Any, s_index: int, state: _State, members: tuple[str, ...],
+                       obj: str | None, order: float) -> None:
+    """Actions another character's words imply: "runs off a screen from the center" (the
+    center screens for the runner), "dishes it to the center for the layup" (the center
+    lays it up after the catch)."""
+    action = state.characters[members[0]].actions[-1] if members else None
+    if action is None or action.token != verb.i:
+        return
+    off = any(t.prep == "off" and t.name in SCREEN_NOUNS for t in action.targets)
+    screener = next((t for t in action.targets if t.prep == "from" and t.is_character), None)
+    if off and screener is not None and screener.name not in members:
+        for name in members:
+            state.characters[name].actions[-1].targets = [
+                t for t in state.characters[name].actions[-1].targets if t is not screener]
+        state.mention(screener.name)
+        state.characters[screener.name].actions.append(ScriptAction(
+            verb="screen", sentence=s_index, token=verb.i, targets=[
+                Target("for", members[0], True)] + [t for t in action.targets
+                                                     if t.prep in {"at", "on", "near"}],
+            order=order - 0.02, word=verb.text, implied=True))
+    # "for the layup" hangs on the verb or on the receiver
+    shot = next((SHOT_NOUNS[p.lower_] for prep in verb.subtree if prep.lower_ == "for"
+                 and prep.dep_ == "prep" for p in prep.children
+                 if p.dep_ == "pobj" and p.lower_ in SHOT_NOUNS), None)
+    if shot is not None and obj is not None and obj not in members and \
+            state.verb_terminal == "pass":
+        state.characters[obj].actions.append(ScriptAction(
+            verb=shot, sentence=s_index, token=verb.i, order=order + 0.02, word=verb.text,
+            implied=True))
+        state.holder, state.shooter = None, obj
 
 
 def _resolve_roles(verb: Any, roles: "_Roles", state: _State,
@@ -309,6 +347,7 @@ def _resolve_roles(verb: Any, roles: "_Roles", state: _State,
     return receiver_targets
 
 
+MOVE_TERMINALS = frozenset({"run", "walk", "dribble"})
 BALL_TERMINALS = frozenset({"shoot", "layup", "pass", "dribble", "fake_shot", "pivot_left",
                             "pivot_right", "hold"})
 
@@ -911,6 +950,10 @@ def _object_and_targets(verb: Any, sent: Any, state: _State, s_index: int, known
                 receives_thing = child.dep_ in {"dative", "iobj"}
         elif mention is None and child.pos_ == "NOUN" and thing is None:
             thing = child.lemma_.lower()
+    if obj is None and state.verb_terminal in MOVE_TERMINALS:
+        # "drives baseline", "cuts middle": a court place as the object of a move is its way
+        targets += [Target("along", _noun_phrase(c), token=c.i) for c in verb.children
+                    if c.dep_ in {"dobj", "npadvmod"} and c._.mg_place]
     preps = [t for t in sent if (t.dep_ in {"prep", "agent"} or t.dep_ == "dative"
                                  and t.pos_ == "ADP")         # "gives the keys to the boy"
              and (t.head.i in action_ids or t.head.i < verb.i < t.i)
@@ -955,6 +998,10 @@ def _object_and_targets(verb: Any, sent: Any, state: _State, s_index: int, known
     if obj is None and lemma in TRANSFER_VERBS:
         obj, obj_token = _stray_receiver(verb, action_ids, known)
         receives_thing = obj is not None
+        if obj is not None:     # "sends it to A3 on the other wing", A3 tagged a verb
+            targets += [Target(g.lemma_.lower(), _noun_phrase(p), token=p.i)
+                        for g in verb.doc[obj_token].children if g.dep_ == "prep"
+                        for p in g.children if p.dep_ == "pobj" and p._.mg_place]
     return _Roles(obj, targets, temporal, receives_thing, thing, obj_token)
 
 
@@ -993,9 +1040,10 @@ def _nearest_action(token: Any, action_ids: set[int]) -> int:
     before = [i for i in action_ids if i < token.i]
     if before:
         return max(before)
-    # "At the top of the key she passes": the first action after it, outside its phrase
-    inside = {t.i for t in token.subtree}
-    after = [i for i in action_ids if i > token.i and i not in inside]
+    # "At the top of the key she passes": the first action after the place (the small
+    # parser may hang "she passes" on "key" as a relative clause: still the action)
+    place_end = max([c.i for c in token.children if c.dep_ == "pobj"] + [token.i])
+    after = [i for i in action_ids if i > place_end]
     return min(after) if after else token.head.i
 
 
@@ -1003,7 +1051,9 @@ def _noun_phrase(token: Any) -> str:
     """"the free throw line" -> "free throw line" (modifiers kept, determiners dropped); a
     court place the lexicon's rules merged is said as written ("top of the key")."""
     if token._.mg_place:
-        return token._.mg_place
+        other = any(c.lower_ in {"other", "opposite"} for c in token.children) or (
+            token.i > 0 and token.doc[token.i - 1].lower_ in {"other", "opposite"})
+        return f"other {token._.mg_place}" if other else token._.mg_place
     parts = [t.text.lower() for t in token.subtree if t.i < token.i
              and t.dep_ in {"compound", "amod", "nmod"} and t.pos_ in {"NOUN", "ADJ", "PROPN"}]
     return " ".join([*parts, token.lemma_.lower()])

@@ -86,7 +86,7 @@ class Lexicon:
         words = key.split()
         side = next((SIDES[w] for w in words if w in SIDES), None)
         bare = " ".join(w for w in words if w not in set(SIDES) | {"far", "near", "weak", "strong",
-                                                             "side", "opposite"}) or key
+                                                             "side", "opposite", "other"}) or key
         for candidate in (key, bare, bare.split()[-1] if bare else key):
             if candidate in self._names:
                 return self._names[candidate], side

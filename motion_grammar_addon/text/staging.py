@@ -182,6 +182,12 @@ class _Stage:
         self.marks: dict[str, str] = {}
         self.position: dict[str, np.ndarray] = {}
         self.elements: list[dict] = []
+        self.sides: dict[str, float] = {}          # sided place key -> the side last used
+        for name in (t.name for c in parsed.characters for a in c.actions for t in a.targets
+                     if not t.is_character):
+            found = self.lexicon.find_place(name)   # start spots are placed before the
+            if found is not None and found[1] is not None:   # story: its sides said so far
+                self.sides.setdefault(found[0].key, found[1])
         self._free = iter([(x, y) for y in (9.0, 3.0, 6.0, 11.0) for x in (-3.5, 3.5, 0.0)])
 
     def place(self, name: str, near: np.ndarray, sentence: int) -> np.ndarray:
@@ -196,8 +202,14 @@ class _Stage:
             found = self.lexicon.find_place(key)
             if found is not None:
                 court_place, side = found
-                if side is None and court_place.sided:
+                other = bool({"other", "opposite"} & set(key.split()))
+                if side is None and court_place.sided and other:
+                    # "the other wing": opposite the one the script used last
+                    side = -self.sides.get(court_place.key, self._side(court_place, near))
+                elif side is None and court_place.sided:
                     side = self._side(court_place, near)
+                if court_place.sided:
+                    self.sides[court_place.key] = side or 1.0
                 point = court_place.point(side or 1.0)
         if point is None:
             point = next(self._free, (0.0, 6.0))
@@ -393,7 +405,7 @@ def _stage_actions(stage: _Stage, parsed: ParsedScript,
     timeline = sorted(((a.sentence, a.order, c.name, k) for c in parsed.characters
                        for k, a in enumerate(c.actions) if not a.passive))
     choices, steps = [], []
-    for sentence, _order, who, k in timeline:
+    for i, (sentence, _order, who, k) in enumerate(timeline):
         action = parsed.character(who).actions[k]
         label, p, post, allowed_labels = labels[(who, k)]
         choices.append({"character": who, "verb": action.phrase, "label": label,
@@ -402,7 +414,8 @@ def _stage_actions(stage: _Stage, parsed: ParsedScript,
             move = _move_to(stage, mover, target, sentence)
             if move is not None:       # "at the top of the key she passes": she goes there
                 stage.elements.append(move)
-        element = _element_for(stage, who, action, label)
+        ahead = _next_place(parsed, timeline[i + 1:], who) if label in MOVE_LABELS else None
+        element = _element_for(stage, who, action, label, ahead)
         if element is not None:
             stage.elements.append(element)
         place = next((stage.places[t.name] for t in action.targets
@@ -418,6 +431,28 @@ def _stage_actions(stage: _Stage, parsed: ParsedScript,
                       "object_at": [round(float(v), 3) for v in stage.position[action.object]]
                       if action.object in stage.position else None})
     return choices, steps
+
+
+def _next_place(parsed: ParsedScript, later: list[tuple], who: str) -> Target | None:
+    """The place where the script next puts ``who``: its own next action's ("... and
+    shoots from the corner", a catch "on the left wing") or one done on it ("trap him at
+    half court"); None when its next own action goes somewhere by itself."""
+    for _sentence, _order, name, k in later:
+        action = parsed.character(name).actions[k]
+        if name != who and action.object != who:
+            continue
+        if name == who and any(t.prep in PATH_PREPS for t in action.targets):
+            return None
+        side = action
+        if name != who:     # the receiver's catch "on the left wing", not the passer's place
+            side = next((a for a in parsed.character(who).actions if a.passive
+                         and a.sentence == action.sentence and a.token == action.token),
+                        action)
+        here = next((t for t in side.targets if t.prep in START_PREPS
+                     and not t.is_character), None)
+        if here is not None:
+            return here
+    return None
 
 
 def _mark_with_ball_stretches(steps: list[dict], elements: list[dict]) -> None:
@@ -634,11 +669,17 @@ def _forward(stage: _Stage, who: str, length: float) -> np.ndarray:
     return end
 
 
-def _element_for(stage: _Stage, who: str, action: ScriptAction, label: str) -> dict | None:
+def _element_for(stage: _Stage, who: str, action: ScriptAction, label: str,
+                 ahead: Target | None = None) -> dict | None:
+    """The element acting one action (None: nothing drawn); ``ahead`` is where the script
+    next places a character that moves without a place ("brings the ball up ... D1 and D2
+    trap him at half court": up to half court)."""
     pid = _player_id(who)
     here = stage.position[who]
     if label in MOVE_LABELS:
         end = _target(stage, who, action)
+        if end is None and ahead is not None:
+            end = stage.place(ahead.name, here, action.sentence)
         if end is None:
             end = _forward(stage, who, STEP_LENGTH)
         if np.linalg.norm(end - here) < 0.5:
