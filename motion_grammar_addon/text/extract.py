@@ -959,6 +959,12 @@ def _object_and_targets(verb: Any, sent: Any, state: _State, s_index: int, known
              and (t.head.i in action_ids or t.head.i < verb.i < t.i)
              and _nearest_action(t, action_ids) == verb.i
              and not (agent is not None and t.dep_ == "agent")]
+    # "to Pia on the other wing", "off a screen from Omar": the parser hangs the second
+    # preposition on the first one's noun
+    seen = {t.i for t in preps}
+    preps += [g for p in list(preps) for n in p.children if n.dep_ == "pobj"
+              for g in n.children if g.dep_ == "prep" and g.lemma_.lower() != "of"
+              and g.i not in seen and _nearest_action(g, action_ids) == verb.i]
     # "gets the ball from A1": the parser hangs the preposition on the object
     seen = {t.i for t in preps}
     preps += [g for c in objects if c.dep_ == "dobj" and c.lemma_.lower() in BALL_NOUNS

@@ -64,9 +64,34 @@ def add_rules(nlp: Any, lexicon: Lexicon) -> Any:
                [{"POS": "PROPN"}, base, obj]], as_verb, index=1)
     ruler.add([[{"IS_SENT_START": True, "IS_TITLE": True, "POS": {"IN": ["ADJ", "NOUN"]}},
                 verb]], {"POS": "PROPN", "TAG": "NNP"}, index=0)
+    _name_rules(ruler, lexicon, forms)
     nlp.add_pipe(COMPONENT, last=True, config={})
     nlp.get_pipe(COMPONENT).setup(nlp, lexicon)
     return nlp
+
+
+# Capitalised nouns at a sentence's start that are no names ("Defense rotates.").
+COMMON_TITLE_NOUNS = ["ball", "defense", "offense", "team", "play", "coach", "guard",
+                      "forward", "center", "centre", "defender", "defenders", "player",
+                      "players", "shooter", "everyone", "everybody", "nobody", "somebody",
+                      "shot", "pass", "screen", "pick", "teammate", "opponent", "referee",
+                      "man", "woman", "boy", "girl"]
+
+
+def _name_rules(ruler: Any, lexicon: Lexicon, forms: list[str]) -> None:
+    """Names the small model does not know ("Pia", "Omar" read as nouns or verbs): a
+    capitalised word inside a sentence is a proper noun (English capitalises little
+    else), and so is a capitalised subject noun opening a sentence unless it is a common
+    word of the game (a role, a verb, "Defense")."""
+    not_names = sorted({w.lower() for w in [*COMMON_TITLE_NOUNS, *lexicon.roles, *forms,
+                                            *lexicon.verbs]
+                        for w in w.split()} | {w for n in lexicon.place_names()
+                                               for w in n.split()})
+    name = {"POS": "PROPN", "TAG": "NNP"}
+    word = {"TEXT": {"REGEX": r"^[A-Z][a-z]+$"}, "LOWER": {"NOT_IN": not_names}}
+    ruler.add([[{**word, "IS_SENT_START": False,
+                 "POS": {"IN": ["NOUN", "VERB", "ADJ", "ADV"]}}],
+               [{**word, "IS_SENT_START": True, "POS": "NOUN", "DEP": "nsubj"}]], name)
 
 
 class LexiconComponent:

@@ -75,3 +75,60 @@ def test_a_rebound_after_a_shot_is_told_as_such(sample_library, library_mapper):
     first = info.value.script_problems[0]
     assert (first.sentence, first.word) == (1, "grabs")
     assert "rebound" in first.message and "a shot ends the ball" in first.hint
+
+
+# ---------------------------------------------------------------- reading (new scripts)
+def _chain(parsed, name: str) -> list[tuple]:
+    return [(a.verb, a.object, [(t.prep, t.name) for t in a.targets], a.passive)
+            for a in parsed.character(name).actions]
+
+
+def test_a_sentence_opening_place_goes_to_the_first_action_after_it():
+    """The small parser hangs "he swings it" on "the right elbow" as a relative clause:
+    the place is still the swing's, not the next verb's."""
+    parsed = extract_script("Omar dribbles up the court. At the right elbow he swings it to "
+                            "Lena and she drives to the basket.")
+    assert ("at", "right elbow") in _chain(parsed, "Omar")[1][2]
+    assert all(("at", "right elbow") not in c[2] for c in _chain(parsed, "Lena"))
+
+
+def test_the_other_wing_is_opposite_the_wing_said_before(library_mapper):
+    staging = stage_script(extract_script(
+        "Omar passes to Lena on the right wing. Lena swings it back and Omar sends it to "
+        "Pia on the other wing."), library_mapper)
+    at = {p["id"]: p["at"] for p in staging.diagram["players"]}
+    assert at["Lena"][0] < -3 and at["Pia"][0] > 3, at        # right is -x, left +x
+
+
+def test_a_court_place_as_the_object_of_a_move_is_its_way(library_mapper):
+    parsed = extract_script("Pia catches it on the left wing and drives baseline.")
+    assert ("along", "baseline") in _chain(parsed, "Pia")[-1][2]
+    staging = stage_script(parsed, library_mapper)
+    end = staging.diagram["elements"][-1]["path"][-1]
+    assert end[1] < 0 and end[0] > 0, end     # on the baseline, on her (the left) side
+
+
+def test_running_off_a_screen_from_someone_gives_them_the_screen(library_mapper):
+    parsed = extract_script("Lena, who is guarded by D2, runs off a screen from Omar at the "
+                            "left block. Pia passes to Lena.")
+    screen = parsed.character("Omar").actions[0]
+    assert screen.verb == "screen" and screen.implied
+    assert ("for", "Lena") in [(t.prep, t.name) for t in screen.targets]
+    staging = stage_script(parsed, library_mapper)
+    assert {"type": "screen", "player": "Omar", "on": "D2"}.items() <= next(
+        e for e in staging.diagram["elements"] if e["type"] == "screen").items()
+
+
+def test_a_pass_for_the_layup_gives_the_receiver_the_layup():
+    parsed = extract_script("Omar drives to the paint and dishes it to Pia for the layup.")
+    assert [(a.verb, a.passive) for a in parsed.character("Pia").actions] == \
+        [("catch", True), ("layup", False)]
+
+
+def test_places_after_a_receiver_the_parser_tags_as_a_verb():
+    """"sends it to A4 on the left wing": the small model reads "to" as an auxiliary and
+    "A4" as a verb; the place is still where A4 catches."""
+    parsed = extract_script("A2 holds the ball at the top of the key. A2 sends it to A4 on "
+                            "the left wing.")
+    catch = next(a for a in parsed.character("A4").actions if a.passive)
+    assert ("on", "left wing") in [(t.prep, t.name) for t in catch.targets]
