@@ -4,6 +4,7 @@ time for a five-sentence script with warm caches (the situation inside Blender).
     .venv/bin/python bench/bench_text.py
     .venv/bin/python bench/bench_text.py --feasibility [--time-limit 3]
     .venv/bin/python bench/bench_text.py --annotated [--feasibility] [--heldout]
+    .venv/bin/python bench/bench_text.py --annotated --feasibility --set scripts_blind_fresh.json
     .venv/bin/python bench/bench_text.py --speed
     .venv/bin/python bench/bench_text.py --vectors
 
@@ -94,12 +95,14 @@ def feasibility(library, mapper, time_limit: float) -> None:
 
 
 def annotated(library, mapper, heldout: bool, with_feasibility: bool,
-              time_limit: float) -> None:
-    """Per-action scores on the blind-written sets (see tests/data/scripts_blind_README.md)."""
+              time_limit: float, sets: list[str] | None = None) -> None:
+    """Per-action scores on the blind-written sets (see tests/data/scripts_blind_README.md);
+    ``sets`` names other annotated files in tests/data (the fresh held-out set)."""
     import json
 
     from motion_grammar_addon.text.evaluate import evaluate_annotated
-    names = ["scripts_blind_tuning.json"] + (["scripts_blind_heldout.json"] if heldout else [])
+    names = sets or (["scripts_blind_tuning.json"]
+                     + (["scripts_blind_heldout.json"] if heldout else []))
     for name in names:
         path = REPO / "tests" / "data" / name
         texts = {s["id"]: s["text"] for s in json.loads(path.read_text())["scripts"]}
@@ -212,6 +215,9 @@ def main() -> int:
                         help="score the blind-written annotated set per action")
     parser.add_argument("--heldout", action="store_true",
                         help="with --annotated: also the held-out half (measure only)")
+    parser.add_argument("--set", action="append", dest="sets", metavar="FILE",
+                        help="with --annotated: score this file of tests/data instead "
+                        "(repeatable), e.g. scripts_blind_fresh.json")
     parser.add_argument("--speed", action="store_true", help="cold and warm timings")
     parser.add_argument("--vectors", action="store_true",
                         help="packaged float16 vectors against the full float32 GloVe")
@@ -220,7 +226,8 @@ def main() -> int:
         library = load_library(default_library_path())
         mapper = VerbMapper(sorted(library.terminals()))
         if args.annotated:
-            annotated(library, mapper, args.heldout, args.feasibility, args.time_limit)
+            annotated(library, mapper, args.heldout, args.feasibility, args.time_limit,
+                      args.sets)
         if args.speed:
             speed(library, mapper)
         if args.vectors:
