@@ -638,7 +638,7 @@ MAX_BEND = 3.0           # metres the middle of a path may go aside
 def _path_around(stage: _Stage, who: str, start: np.ndarray,
                  end: np.ndarray) -> list[list[float]]:
     """A move's path bent around the players standing on its straight line ("A2 cuts to
-    the basket" past the defender between A2 and the rim): the middle point goes aside,
+    the basket" past the screened defender between A2 and the rim): the middle point goes aside,
     on the side of the line the nearest such player is not on, far enough to clear it."""
     gap = end - start
     length = float(np.linalg.norm(gap))
@@ -648,7 +648,8 @@ def _path_around(stage: _Stage, who: str, start: np.ndarray,
     bend, sign = 0.0, 1.0
     for name, at in stage.position.items():
         u = float(np.dot(at - start, along))
-        if name == who or not 0.3 <= u <= length - 0.3 or \
+        # a defender the script has on this player goes with it ("D3 and D4 trap him")
+        if name == who or stage.marks.get(name) == who or not 0.3 <= u <= length - 0.3 or \
                 np.linalg.norm(at - end) < CLEARANCE:
             continue
         side = float(np.dot(at - start, normal))
