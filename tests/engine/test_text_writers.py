@@ -120,10 +120,11 @@ def test_text_animate_exits_1_and_names_the_sentence_of_a_missing_action(tmp_pat
     assert json.loads(res.stdout.splitlines()[-1])["complete"] is False
 
 
-# The one measurement of the final reader on the held-out half (docs/text.md, issue 18):
-# 115 of 141 actions right in all four fields (81.6%), 8 of 22 scripts with every action
-# right. Short of the issue's goals (95%, 90%); a floor so that nothing lowers them.
-HELD_OUT_FLOOR = {"actions": 115 / 141, "scripts": 8}
+# The one measurement per session of the final reader on the held-out half (docs/text.md,
+# issue 18): session 4 115 of 141 actions right in all four fields (81.6%), 8 of 22
+# scripts with every action right; session 5 119 of 141 (84.4%), 10 of 22. Short of the
+# issue's goals (95%, 90%); a floor so that nothing lowers them.
+HELD_OUT_FLOOR = {"actions": 119 / 141, "scripts": 10}
 
 
 def test_the_held_out_numbers_of_the_annotated_set(library_mapper):
@@ -133,6 +134,21 @@ def test_the_held_out_numbers_of_the_annotated_set(library_mapper):
     assert len(score.scripts) == 22
     assert score.rate() >= HELD_OUT_FLOOR["actions"]
     assert sum(s.all_right for s in score.scripts) >= HELD_OUT_FLOOR["scripts"]
+
+
+# The fresh blind set of session 5 (tests/data/scripts_blind_fresh.json, 24 scripts by a
+# second writer, never read while changing code; measured once at the end of issue 18's
+# second round): 94 of 178 actions right, 1 script entirely. Far short of the goals; a
+# floor so that nothing lowers them.
+FRESH_FLOOR = {"actions": 94 / 178, "scripts": 1}
+
+
+def test_the_fresh_held_out_numbers(library_mapper):
+    """The second writer's held-out set: the numbers reported in docs/text.md."""
+    score = evaluate_annotated(DATA / "scripts_blind_fresh.json", library_mapper)
+    assert len(score.scripts) == 24
+    assert score.rate() >= FRESH_FLOOR["actions"]
+    assert sum(s.all_right for s in score.scripts) >= FRESH_FLOOR["scripts"]
 
 
 def test_script_places_are_resolved_in_the_engine():
