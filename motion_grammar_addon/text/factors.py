@@ -190,16 +190,15 @@ class WordFactor:
         return Term(energy, blame, int(bad), table)
 
 
-
-MISSING_WITH_BALL = 10.0     # energy per pivot or pump fake the script asks for and the scene lacks
+MISSING_WITH_BALL = 10.0     # energy per pivot or pump fake asked for and not in the scene
 PIVOTS = ("pivot_left", "pivot_right")
 
 
 @dataclass
 class WithBallFactor:
-    """A pivot or pump fake with the ball ("catches it, spins and lays it up") has no
-    diagram element (the spec's feint element is the feint before a catch, and the sampler
-    anchors it on the ``feint`` terminal), so the script's word asks for the terminal in the
+    """A pivot or pump fake with the ball ("catches it, spins and lays it up") is staged as
+    no diagram element (the sampler anchors every feint element on the ``feint`` terminal,
+    docs/text.md), so the script's word asks for the terminal in the
     stretch of the holder's string that ends at the next pass or shot: each one missing
     costs MISSING_WITH_BALL and is a violation, and the sampler's own list jumps (insert
     pivot_left / fake_shot, ...) place it where the grammar allows it. A pump fake needs a

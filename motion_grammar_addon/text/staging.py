@@ -638,8 +638,9 @@ MAX_BEND = 3.0           # metres the middle of a path may go aside
 def _path_around(stage: _Stage, who: str, start: np.ndarray,
                  end: np.ndarray) -> list[list[float]]:
     """A move's path bent around the players standing on its straight line ("A2 cuts to
-    the basket" past the screened defender between A2 and the rim): the middle point goes aside,
-    on the side of the line the nearest such player is not on, far enough to clear it."""
+    the basket" past the screened defender between A2 and the rim): the middle point goes
+    aside, on the side of the line the nearest such player is not on, far enough to clear
+    it."""
     gap = end - start
     length = float(np.linalg.norm(gap))
     if length < 1e-6:
