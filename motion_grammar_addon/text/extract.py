@@ -954,27 +954,7 @@ def _object_and_targets(verb: Any, sent: Any, state: _State, s_index: int, known
         # "drives baseline", "cuts middle": a court place as the object of a move is its way
         targets += [Target("along", _noun_phrase(c), token=c.i) for c in verb.children
                     if c.dep_ in {"dobj", "npadvmod"} and c._.mg_place]
-    preps = [t for t in sent if (t.dep_ in {"prep", "agent"} or t.dep_ == "dative"
-                                 and t.pos_ == "ADP")         # "gives the keys to the boy"
-             and (t.head.i in action_ids or t.head.i < verb.i < t.i)
-             and _nearest_action(t, action_ids) == verb.i
-             and not (agent is not None and t.dep_ == "agent")]
-    # "to Pia on the other wing", "off a screen from Omar": the parser hangs the second
-    # preposition on the first one's noun
-    seen = {t.i for t in preps}
-    preps += [g for p in list(preps) for n in p.children if n.dep_ == "pobj"
-              for g in n.children if g.dep_ == "prep" and g.lemma_.lower() != "of"
-              and g.i not in seen and _nearest_action(g, action_ids) == verb.i]
-    # "gets the ball from A1": the parser hangs the preposition on the object
-    seen = {t.i for t in preps}
-    preps += [g for c in objects if c.dep_ == "dobj" and c.lemma_.lower() in BALL_NOUNS
-              for g in c.children if g.dep_ == "prep" and g.lemma_.lower() != "of"
-              and g.i not in seen and _nearest_action(g, action_ids) == verb.i]
-    preps += [g for c in verb.children if c.dep_ in {"prt", "advmod"} for g in c.children
-              if g.dep_ == "prep"]                  # "passes it back to A1", "over to A3"
-    if lemma != _lemma(verb):   # "sets a screen on D2": the noun carries the prepositions
-        preps += [g for c in objects if c.lemma_.lower() in ACTION_NOUNS for g in c.children
-                  if g.dep_ == "prep"]
+    preps = _verb_preps(verb, sent, objects, agent, lemma, action_ids)
     for prep in preps:
         inner = [t for t in prep.subtree if t.i in action_ids and t.i != verb.i]
         if inner and prep.lemma_.lower() in CLAUSE_PREPS:
@@ -1009,6 +989,35 @@ def _object_and_targets(verb: Any, sent: Any, state: _State, s_index: int, known
                         for g in verb.doc[obj_token].children if g.dep_ == "prep"
                         for p in g.children if p.dep_ == "pobj" and p._.mg_place]
     return _Roles(obj, targets, temporal, receives_thing, thing, obj_token)
+
+
+def _verb_preps(verb: Any, sent: Any, objects: list[Any], agent: Any, lemma: str,
+                action_ids: set[int]) -> list[Any]:
+    """The prepositions that belong to ``verb``, wherever the parser hung them (on the
+    verb, on an earlier verb, on a preposition's noun, on the ball, on a particle, on the
+    action noun of a light verb)."""
+    preps = [t for t in sent if (t.dep_ in {"prep", "agent"} or t.dep_ == "dative"
+                                 and t.pos_ == "ADP")         # "gives the keys to the boy"
+             and (t.head.i in action_ids or t.head.i < verb.i < t.i)
+             and _nearest_action(t, action_ids) == verb.i
+             and not (agent is not None and t.dep_ == "agent")]
+    # "to Pia on the other wing", "off a screen from Omar": the parser hangs the second
+    # preposition on the first one's noun
+    seen = {t.i for t in preps}
+    preps += [g for p in list(preps) for n in p.children if n.dep_ == "pobj"
+              for g in n.children if g.dep_ == "prep" and g.lemma_.lower() != "of"
+              and g.i not in seen and _nearest_action(g, action_ids) == verb.i]
+    # "gets the ball from A1": the parser hangs the preposition on the object
+    seen = {t.i for t in preps}
+    preps += [g for c in objects if c.dep_ == "dobj" and c.lemma_.lower() in BALL_NOUNS
+              for g in c.children if g.dep_ == "prep" and g.lemma_.lower() != "of"
+              and g.i not in seen and _nearest_action(g, action_ids) == verb.i]
+    preps += [g for c in verb.children if c.dep_ in {"prt", "advmod"} for g in c.children
+              if g.dep_ == "prep"]                  # "passes it back to A1", "over to A3"
+    if lemma != _lemma(verb):   # "sets a screen on D2": the noun carries the prepositions
+        preps += [g for c in objects if c.lemma_.lower() in ACTION_NOUNS for g in c.children
+                  if g.dep_ == "prep"]
+    return preps
 
 
 def _stray_pobj(prep: Any, known: set[str]) -> list[Any]:
