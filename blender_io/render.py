@@ -4,7 +4,7 @@ Engines by short name (``workbench``, ``eevee``, ``cycles``); the EEVEE id diffe
 4.5 and 5.0 (``compat.eevee_engine_id``), and 5.0 needs ``media_type = 'VIDEO'`` before
 ``FFMPEG`` (``compat.set_video_output``). The camera is the court's broadcast camera when
 there is one; ``frame_play`` adds a camera that keeps the whole play in view (used by
-``play.build_play``).
+``play.build_play``), read from the plan's ``SceneMotion`` like every other writer.
 """
 
 from __future__ import annotations
@@ -142,16 +142,25 @@ VIEW_DIRECTION = np.array([15.5, 1.0, 6.4])   # from the action toward the camer
                                               # broadcast view: from the +x sideline, raised)
 
 
-def frame_play(scene, plan: dict, *, lens: float = 30.0, margin: float = 1.3):
-    """A camera (``MG Play Camera``) that keeps every player and the ball of ``plan`` in view.
+def animator_camera(scene):
+    """The scene camera when it is the animator's own (neither a court camera nor the play
+    camera), else None: plays are framed without taking that camera over."""
+    cam = scene.camera
+    if cam is None or cam.name == PLAY_CAMERA or cam.get("mg_court_part"):
+        return None
+    return cam
+
+
+def frame_play(scene, motion, *, lens: float = 30.0, margin: float = 1.3):
+    """A camera (``MG Play Camera``) that keeps every player and the ball of ``motion`` (the
+    plan's ``scene.evaluate.SceneMotion``) in view.
 
     Same viewing direction as the court's broadcast camera, aimed at the middle of everything
-    the play covers (root paths, ball path) and moved back until that fits the frame.
+    the play covers (the players' roots, the ball) and moved back until that fits the frame.
     """
-    pts = [np.asarray(p["root_path"], dtype=np.float64)[:, :2] for p in plan.get("players", [])
-           if p.get("root_path")]
-    if plan.get("ball"):
-        pts.append(np.asarray(plan["ball"], dtype=np.float64)[:, :2])
+    pts = [m.root_positions[:, :2] for m in motion.players.values() if len(m.root_positions)]
+    if len(motion.ball):
+        pts.append(np.asarray(motion.ball)[:, :2])
     if not pts:
         return ensure_camera(scene)
     pts = np.concatenate(pts)

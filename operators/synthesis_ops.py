@@ -147,15 +147,12 @@ def job_inputs(context, *, update: bool) -> JobInputs:
 
 def apply_result(context, job: SynthesisJob) -> str:
     """Build the play of a finished job (main thread). Returns a one-line summary."""
-    from ..motion_grammar_addon.scene.evaluate import evaluate_plan
     result = job.result
     plan = result.plan
-    scene_motion = evaluate_plan(plan, job.inputs.library)   # engine-side, before any bpy write
-    play_mod.ensure_court(context.scene)
-    nla.apply_scene(scene_motion, job.inputs.library, scene=context.scene)
-    cam = context.scene.camera
-    if cam is None or cam.name == render.PLAY_CAMERA or cam.get("mg_court_part"):
-        render.frame_play(context.scene, plan)      # never take over the animator's own camera
+    scene = context.scene
+    # the play camera frames the play unless the animator looks through a camera of their own
+    play_mod.build_play(plan, job.inputs.library, scene,
+                        frame_camera=render.animator_camera(scene) is None)
     props = settings(context)
     props.last_feasible = bool(result.feasible)
     props.last_violations = len(result.violations)

@@ -218,6 +218,45 @@ def test_tiny_render_shows_players_on_the_floor(mg, library, plan, tmp_path):
         assert 1.0 < float(np.median(highest[name])) < 2.3, (name, highest[name])
 
 
+def test_play_camera_keeps_every_player_and_the_ball_in_view(mg, library, plan):
+    """The play camera is aimed from the evaluated scene (SceneMotion): every player's hips
+    and the ball stay inside the frame on every frame, seen from the rigs Blender evaluates."""
+    from bpy_extras.object_utils import world_to_camera_view
+    from mathutils import Vector
+    result = mg("blender_io.play").build_play(plan, library)
+    scene = bpy.context.scene
+    cam = scene.camera
+    assert cam is not None and cam.name == mg("blender_io.render").PLAY_CAMERA
+    ball = bpy.data.objects[result.ball]
+    worst = 0.0
+    for f in range(result.frame_start, result.frame_end + 1, 3):
+        scene.frame_set(f)
+        points = [_evaluated(r, [r.pose.bones[0].name])[0] for r in _rigs().values()]
+        points.append(np.array(ball.matrix_world.translation))
+        for point in points:
+            co = world_to_camera_view(scene, cam, Vector(point.tolist()))
+            assert co.z > 0 and 0.0 <= co.x <= 1.0 and 0.0 <= co.y <= 1.0, (f, tuple(co))
+            worst = max(worst, abs(co.x - 0.5), abs(co.y - 0.5))
+    assert worst > 0.15          # framed, not a camera so far away that the play is a dot
+
+
+def test_the_animators_own_camera_is_kept(mg, library, plan):
+    """Synthesize frames the play only through a camera of its own: an animator's camera stays
+    the scene camera, untouched, and the court is still built."""
+    render = mg("blender_io.render")
+    scene = bpy.context.scene
+    own = bpy.data.objects.new("Animator Camera", bpy.data.cameras.new("Animator Camera"))
+    scene.collection.objects.link(own)
+    own.location = (1.0, -20.0, 4.0)
+    scene.camera = own
+    assert render.animator_camera(scene) == own
+    mg("blender_io.play").build_play(plan, library, scene,
+                                     frame_camera=render.animator_camera(scene) is None)
+    assert scene.camera == own and tuple(own.location) == (1.0, -20.0, 4.0)
+    assert bpy.data.objects.get(render.PLAY_CAMERA) is None
+    assert mg("blender_io.court").court_object("broadcast_camera", scene) is not None
+
+
 def test_synthesis_panel_and_operators_are_registered(addon, mg):
     for idname in ("MOTION_GRAMMAR_OT_synthesize", "MOTION_GRAMMAR_OT_synthesize_update",
                    "MOTION_GRAMMAR_OT_synthesize_cancel", "MOTION_GRAMMAR_OT_bake_play",
