@@ -165,25 +165,26 @@ class Chart:
         return 0 in self.origins(self.n, self.start)
 
 
-def build_chart(grammar: "Grammar", tokens: Sequence[str], start: str) -> Chart:
-    # Over 80 lines on purpose: the Earley hot loop (predict, scan, complete over flat tables);
-    # split into functions it would add Python calls per chart item to the sampler's parses.
-    tables = grammar.earley
-    tokens = tuple(tokens)
-    n = len(tokens)
-    stride = n + 1
-    t_next, t_kind, t_lhs, t_init = tables.next, tables.kind, tables.lhs, tables.init
-    nullable = tables.nullable
-    columns: list[set[int]] = []
-    completed: list[dict[str, list[int]]] = []
-    waiting_cols: list[dict[str, list[int]]] = []
-    terminals_next: list[set[str]] = []
-    leo_links: list[dict[str, int]] = []       # column -> symbol -> its unique penultimate item
-    leo_tops: list[dict[str, int | None]] = []  # column -> symbol -> topmost chain item
-    leo_used: list[list[tuple[int, int, str]]] = []
+@dataclass
+class _ChartColumns:
+    """What ``build_chart`` accumulates, one entry per column (the chart's raw material)."""
+
+    completed: list[dict[str, list[int]]] = field(default_factory=list)
+    columns: list[set[int]] = field(default_factory=list)
+    waiting: list[dict[str, list[int]]] = field(default_factory=list)   # symbol -> items
+    terminals_next: list[set[str]] = field(default_factory=list)
+    leo_links: list[dict[str, int]] = field(default_factory=list)   # symbol -> penultimate item
+    leo_tops: list[dict[str, int | None]] = field(default_factory=list)  # symbol -> chain top
+    leo_used: list[list[tuple[int, int, str]]] = field(default_factory=list)
+
+
+def _leo_finder(tables: EarleyTables, stride: int, cols: _ChartColumns):
+    """``leo(i, sym)``: the topmost completed item of the deterministic right-recursive chain
+    above (sym, i), or None; links and tops are memoised in ``cols`` as chains are walked."""
+    t_kind, t_lhs = tables.kind, tables.lhs
+    waiting_cols, leo_links, leo_tops = cols.waiting, cols.leo_links, cols.leo_tops
 
     def leo(i: int, sym: str) -> int | None:
-        """Topmost completed item of the deterministic chain above (sym, i), or None."""
         chain: list[tuple[int, str, int]] = []
         ci, ca = i, sym
         top: int | None = None
@@ -212,85 +213,110 @@ def build_chart(grammar: "Grammar", tokens: Sequence[str], start: str) -> Chart:
             leo_tops[ci][ca] = top
         return top
 
-    pending = [d * stride for d in t_init[start]]
+    return leo
+
+
+def _fill_column(tables: EarleyTables, cols: _ChartColumns, leo, j: int, stride: int,
+                 pending: list[int]) -> dict[str, list[int]]:
+    """Column ``j`` from the items ``pending`` scanned into it: predict, complete (through
+    Leo's jumps) and collect the items waiting for each terminal, which it returns."""
+    # One loop on purpose: the Earley hot loop over flat tables; the sampler parses many
+    # strings, and a call per chart item would slow every one of them.
+    t_next, t_kind, t_lhs, t_init = tables.next, tables.kind, tables.lhs, tables.init
+    nullable = tables.nullable
+    waiting_cols = cols.waiting
+    used: list[tuple[int, int, str]] = []
+    col_set: set[int] = set(pending)
+    col_list: list[int] = list(dict.fromkeys(pending))
+    waiting: dict[str, list[int]] = {}
+    done: dict[str, list[int]] = {}
+    scan: dict[str, list[int]] = {}
+    predicted: set[str] = set()
+    idx = 0
+    while idx < len(col_list):
+        item = col_list[idx]
+        idx += 1
+        dr = item // stride
+        k = t_kind[dr]
+        if k == _NONTERMINAL:
+            sym = t_next[dr]
+            lst = waiting.get(sym)
+            if lst is None:
+                waiting[sym] = [item]
+            else:
+                lst.append(item)
+            if sym not in predicted:
+                predicted.add(sym)
+                for d in t_init[sym]:
+                    new = d * stride + j
+                    if new not in col_set:
+                        col_set.add(new)
+                        col_list.append(new)
+            if sym in nullable:
+                new = item + stride
+                if new not in col_set:
+                    col_set.add(new)
+                    col_list.append(new)
+        elif k == _TERMINAL:
+            sym = t_next[dr]
+            lst = scan.get(sym)
+            if lst is None:
+                scan[sym] = [item]
+            else:
+                lst.append(item)
+        else:
+            a = t_lhs[dr]
+            origin = item - dr * stride
+            lst = done.get(a)
+            if lst is None:
+                done[a] = [origin]
+            else:
+                lst.append(origin)
+            if origin == j:
+                continue  # empty span: a is nullable, waiting items were advanced already
+            top = leo(origin, a)
+            if top is not None:  # Leo: jump to the top of a deterministic chain
+                used.append((top, origin, a))
+                if top not in col_set:
+                    col_set.add(top)
+                    col_list.append(top)
+                continue
+            for w in waiting_cols[origin].get(a, ()):
+                new = w + stride
+                if new not in col_set:
+                    col_set.add(new)
+                    col_list.append(new)
+    cols.columns.append(col_set)
+    cols.completed.append(done)
+    waiting_cols.append(waiting)
+    cols.leo_links.append({})
+    cols.leo_tops.append({})
+    cols.leo_used.append(used)
+    cols.terminals_next.append(set(scan))
+    return scan
+
+
+def build_chart(grammar: "Grammar", tokens: Sequence[str], start: str) -> Chart:
+    """The Earley chart of ``tokens`` from ``start``: a column per position, filled until a
+    token cannot be scanned (``Chart.broke_at``) or the string ends."""
+    tables = grammar.earley
+    tokens = tuple(tokens)
+    n = len(tokens)
+    stride = n + 1
+    cols = _ChartColumns()
+    leo = _leo_finder(tables, stride, cols)
+    pending = [d * stride for d in tables.init[start]]
     broke_at: int | None = None
     for j in range(n + 1):
-        used: list[tuple[int, int, str]] = []
-        col_set: set[int] = set(pending)
-        col_list: list[int] = list(dict.fromkeys(pending))
-        waiting: dict[str, list[int]] = {}
-        done: dict[str, list[int]] = {}
-        scan: dict[str, list[int]] = {}
-        predicted: set[str] = set()
-        idx = 0
-        while idx < len(col_list):
-            item = col_list[idx]
-            idx += 1
-            dr = item // stride
-            k = t_kind[dr]
-            if k == _NONTERMINAL:
-                sym = t_next[dr]
-                lst = waiting.get(sym)
-                if lst is None:
-                    waiting[sym] = [item]
-                else:
-                    lst.append(item)
-                if sym not in predicted:
-                    predicted.add(sym)
-                    for d in t_init[sym]:
-                        new = d * stride + j
-                        if new not in col_set:
-                            col_set.add(new)
-                            col_list.append(new)
-                if sym in nullable:
-                    new = item + stride
-                    if new not in col_set:
-                        col_set.add(new)
-                        col_list.append(new)
-            elif k == _TERMINAL:
-                sym = t_next[dr]
-                lst = scan.get(sym)
-                if lst is None:
-                    scan[sym] = [item]
-                else:
-                    lst.append(item)
-            else:
-                a = t_lhs[dr]
-                origin = item - dr * stride
-                lst = done.get(a)
-                if lst is None:
-                    done[a] = [origin]
-                else:
-                    lst.append(origin)
-                if origin == j:
-                    continue  # empty span: a is nullable, waiting items were advanced already
-                top = leo(origin, a)
-                if top is not None:  # Leo: jump to the top of a deterministic chain
-                    used.append((top, origin, a))
-                    if top not in col_set:
-                        col_set.add(top)
-                        col_list.append(top)
-                    continue
-                for w in waiting_cols[origin].get(a, ()):
-                    new = w + stride
-                    if new not in col_set:
-                        col_set.add(new)
-                        col_list.append(new)
-        columns.append(col_set)
-        completed.append(done)
-        waiting_cols.append(waiting)
-        leo_links.append({})
-        leo_tops.append({})
-        leo_used.append(used)
-        terminals_next.append(set(scan))
+        scan = _fill_column(tables, cols, leo, j, stride, pending)
         if j < n:
             pending = [it + stride for it in scan.get(tokens[j], ())]
             if not pending:
                 broke_at = j
                 break
-    chart = Chart(tokens, start, stride, columns, completed, terminals_next, broke_at,
-                  leo_links, leo_used)
-    chart._lhs = t_lhs
+    chart = Chart(tokens, start, stride, cols.columns, cols.completed, cols.terminals_next,
+                  broke_at, cols.leo_links, cols.leo_used)
+    chart._lhs = tables.lhs
     chart._leo_able = tables.leo_able
     chart._leo_lhs = tables.leo_lhs
     return chart
@@ -354,12 +380,53 @@ def parse(grammar: "Grammar", tokens: Sequence[str], start: str) -> ParseNode | 
 
 def _extract(grammar: "Grammar", chart: Chart) -> ParseNode:
     """One parse tree from a successful chart (right-to-left split search with memo)."""
-    # Over 80 lines on purpose: one memoised recursion over the chart with its split helper; the
-    # two share the memo and the token list.
+    _allow_recursion(grammar, chart.n)
+    tree = _tree_search(grammar, chart)(chart.start, 0, chart.n)
+    assert tree is not None, "chart says complete but no tree was found"
+    return tree
+
+
+def _allow_recursion(grammar: "Grammar", n: int) -> None:
+    """The tree search recurses about once per tree level; long strings need more than
+    Python's default limit. The limit is only ever raised (never restored lower), so a parse
+    in another thread cannot have it pulled from under it; Python-to-Python calls in 3.11 do
+    not grow the C stack."""
+    widest = max((len(p.rhs) for p in grammar.productions), default=1)
+    needed = (widest + 2) * (n + 16) + 500
+    if needed > sys.getrecursionlimit():
+        sys.setrecursionlimit(needed)
+
+
+def _origin_lookups(chart: Chart):
+    """Memoised ``chart.origins``: (sorted list, set) per (column, symbol)."""
+    origin_cache: dict[tuple[int, str], list[int]] = {}
+    origin_sets: dict[tuple[int, str], set[int]] = {}
+
+    def origins(j: int, sym: str) -> list[int]:
+        key = (j, sym)
+        hit = origin_cache.get(key)
+        if hit is None:
+            hit = origin_cache[key] = sorted(chart.origins(j, sym))
+        return hit
+
+    def origin_set(j: int, sym: str) -> set[int]:
+        key = (j, sym)
+        hit = origin_sets.get(key)
+        if hit is None:
+            hit = origin_sets[key] = chart.origins(j, sym)
+        return hit
+
+    return origins, origin_set
+
+
+def _tree_search(grammar: "Grammar", chart: Chart):
+    """``build(sym, i, j)``: a parse tree of ``sym`` over ``tokens[i:j]`` or None; ``build``
+    and ``split`` recurse into each other and share one memo."""
     tables = grammar.earley
     stride = chart.stride
     tokens = chart.tokens
     prods = grammar.productions
+    origins, origin_set = _origin_lookups(chart)
     memo: dict[tuple[str, int, int], ParseNode] = {}
     active: set[tuple[str, int, int]] = set()
 
@@ -418,31 +485,4 @@ def _extract(grammar: "Grammar", chart: Chart) -> ParseNode:
                 return rest + [child]
         return None
 
-    origin_cache: dict[tuple[int, str], list[int]] = {}
-    origin_sets: dict[tuple[int, str], set[int]] = {}
-
-    def origins(j: int, sym: str) -> list[int]:
-        key = (j, sym)
-        hit = origin_cache.get(key)
-        if hit is None:
-            hit = origin_cache[key] = sorted(chart.origins(j, sym))
-        return hit
-
-    def origin_set(j: int, sym: str) -> set[int]:
-        key = (j, sym)
-        hit = origin_sets.get(key)
-        if hit is None:
-            hit = origin_sets[key] = chart.origins(j, sym)
-        return hit
-
-    # The search recurses about once per tree level; long strings need more than Python's
-    # default limit. The limit is only ever raised (never restored lower), so a parse in
-    # another thread cannot have it pulled from under it; Python-to-Python calls in 3.11 do
-    # not grow the C stack.
-    widest = max((len(p.rhs) for p in prods), default=1)
-    needed = (widest + 2) * (chart.n + 16) + 500
-    if needed > sys.getrecursionlimit():
-        sys.setrecursionlimit(needed)
-    tree = build(chart.start, 0, chart.n)
-    assert tree is not None, "chart says complete but no tree was found"
-    return tree
+    return build
