@@ -466,12 +466,39 @@ class _Reader:
 
 
 def _build(text: str, source: str) -> Grammar:
-    # Over 80 lines on purpose: every semantic check of a grammar file in the order users read
-    # their errors (symbols, productions, rules, start roles), collecting all problems at once.
+    """Every semantic check of a grammar file in the order users read their errors (symbols,
+    productions, start roles, rules), all problems collected before one GrammarError."""
     r = _Reader(text, source)
     p = r.p
-    source_name = r.name or Path(source).stem
+    nt_order = _nonterminal_order(r)
+    nt_set = set(nt_order)
+    productions = _productions(r, nt_set)
+    starts = _start_symbols(r, nt_set)
+    for sym, line, col in r._synch_terms:
+        if sym not in r.terminals:
+            p.add(line, col, f"unknown terminal '{sym}' in synch")
+    rules = _rules(r, nt_set, productions)
+    p.raise_if_any()
+    grammar = Grammar(name=r.name or Path(source).stem, source=source,
+                      terminals=list(r.terminals), nonterminals=nt_order, starts=starts,
+                      productions=productions, objects=list(r.objects), rules=rules)
+    for role, sym in starts.items():
+        line, col = r.starts[role][1], r.starts[role][2]
+        if sym not in grammar.productive:
+            p.add(line, col, f"start symbol '{sym}' ({role}) derives no finite action string",
+                  "every recursion needs a way out (a non-recursive alternative)")
+    p.raise_if_any()
+    warnings = _unused_symbol_warnings(r, grammar)
+    for w in warnings:
+        log.warning("%s", w)
+    grammar.warnings = tuple(warnings)
+    return grammar
 
+
+def _nonterminal_order(r: _Reader) -> list[str]:
+    """The nonterminals in declaration order (the 'nonterminals' line, else first production),
+    after checking terminals and nonterminals against each other."""
+    p = r.p
     if not r.terminals:
         p.add(1, 1, "no terminals declared", "add a line 'terminals walk run ...'")
     lhs_set = set(r.lhs_order)
@@ -479,21 +506,24 @@ def _build(text: str, source: str) -> Grammar:
         if nt in r.terminals:
             p.add(line, col, f"terminal '{nt}' cannot have productions",
                   "rename the nonterminal or remove it from 'terminals'")
-    if r.declared_nts is not None:
-        for nt, (line, col) in r.declared_nts.items():
-            if nt in r.terminals:
-                p.add(line, col, f"'{nt}' is declared both terminal and nonterminal")
-            elif nt not in lhs_set:
-                p.add(line, col, f"nonterminal '{nt}' has no production",
-                      f"add '{nt} -> ...' or remove it from 'nonterminals'")
-        for nt, (line, col) in r.lhs_order.items():
-            if nt not in r.declared_nts and nt not in r.terminals:
-                p.add(line, col, f"nonterminal '{nt}' is not in the 'nonterminals' line")
-        nt_order = list(r.declared_nts)
-    else:
-        nt_order = [nt for nt in r.lhs_order if nt not in r.terminals]
-    nt_set = set(nt_order)
+    if r.declared_nts is None:
+        return [nt for nt in r.lhs_order if nt not in r.terminals]
+    for nt, (line, col) in r.declared_nts.items():
+        if nt in r.terminals:
+            p.add(line, col, f"'{nt}' is declared both terminal and nonterminal")
+        elif nt not in lhs_set:
+            p.add(line, col, f"nonterminal '{nt}' has no production",
+                  f"add '{nt} -> ...' or remove it from 'nonterminals'")
+    for nt, (line, col) in r.lhs_order.items():
+        if nt not in r.declared_nts and nt not in r.terminals:
+            p.add(line, col, f"nonterminal '{nt}' is not in the 'nonterminals' line")
+    return list(r.declared_nts)
 
+
+def _productions(r: _Reader, nt_set: set[str]) -> list[Production]:
+    """The alternatives whose symbols are all known, numbered; duplicates and unknown symbols
+    reported."""
+    p = r.p
     productions: list[Production] = []
     seen_alts: dict[tuple[str, tuple[str, ...]], int] = {}
     for alt in r.alts:
@@ -515,7 +545,12 @@ def _build(text: str, source: str) -> Grammar:
         if ok and alt.lhs in nt_set:
             productions.append(Production(len(productions), alt.lhs, rhs,
                                           p.where(alt.line, alt.col)))
+    return productions
 
+
+def _start_symbols(r: _Reader, nt_set: set[str]) -> dict[str, str]:
+    """role -> start nonterminal, each checked."""
+    p = r.p
     starts: dict[str, str] = {}
     if not r.starts:
         p.add(1, 1, "no start symbol", "add a line 'start ROLE SYMBOL', e.g. 'start offense S_A'")
@@ -526,27 +561,38 @@ def _build(text: str, source: str) -> Grammar:
             p.add(line, col, f"unknown start symbol '{sym}'", "it needs productions")
         else:
             starts[role] = sym
+    return starts
 
-    for sym, line, col in r._synch_terms:
-        if sym not in r.terminals:
-            p.add(line, col, f"unknown terminal '{sym}' in synch")
 
+def _rule_production(r: _Reader, decl, parent: str | None, nt_set: set[str],
+                     productions: list[Production]) -> tuple[bool, int | None]:
+    """(usable, production index) of a rule block's 'in PARENT [-> RHS]' scope."""
+    p = r.p
+    if decl.parent is not None and parent not in nt_set:
+        p.add(decl.line, decl.parent.col, f"unknown nonterminal '{parent}' after 'in'")
+        return False, None
+    if decl.rhs is None:
+        return True, None
+    rhs = tuple(t.text for t in decl.rhs if t.kind == "ident")
+    production = next((pr.index for pr in productions if pr.lhs == parent and pr.rhs == rhs),
+                      None)
+    if production is None:
+        p.add(decl.line, decl.rhs[0].col, f"no production {parent} -> {' '.join(rhs) or 'ε'}")
+        return False, None
+    return True, production
+
+
+def _rules(r: _Reader, nt_set: set[str], productions: list[Production]
+           ) -> dict[tuple[str, str | None, int | None], list[SemanticRule]]:
+    """(terminal, parent, production) -> its semantic rules, each scope and terminal checked."""
+    p = r.p
     rules: dict[tuple[str, str | None, int | None], list[SemanticRule]] = {}
     seen_rules: dict[tuple, str] = {}
     for decl in r.rule_decls:
         parent = decl.parent.text if decl.parent else None
-        if decl.parent is not None and parent not in nt_set:
-            p.add(decl.line, decl.parent.col, f"unknown nonterminal '{parent}' after 'in'")
+        usable, production = _rule_production(r, decl, parent, nt_set, productions)
+        if not usable:
             continue
-        production: int | None = None
-        if decl.rhs is not None:
-            rhs = tuple(t.text for t in decl.rhs if t.kind == "ident")
-            production = next((pr.index for pr in productions
-                               if pr.lhs == parent and pr.rhs == rhs), None)
-            if production is None:
-                p.add(decl.line, decl.rhs[0].col,
-                      f"no production {parent} -> {' '.join(rhs) or 'ε'}")
-                continue
         scope = (f" in {productions[production]}" if production is not None
                  else f" in {parent}" if parent else "")
         for t in decl.terminals:
@@ -569,27 +615,22 @@ def _build(text: str, source: str) -> Grammar:
                     continue
                 seen_rules[key] = rule.where
                 rules.setdefault((t.text, parent, production), []).append(rule)
-    p.raise_if_any()
+    return rules
 
+
+def _unused_symbol_warnings(r: _Reader, grammar: Grammar) -> list[str]:
+    """Nonterminals that derive nothing finite, symbols no start symbol reaches (placed)."""
+    p = r.p
     warnings: list[str] = []
-    grammar = Grammar(name=source_name, source=source, terminals=list(r.terminals),
-                      nonterminals=nt_order, starts=starts, productions=productions,
-                      objects=list(r.objects), rules=rules)
-    for role, sym in starts.items():
-        line, col = r.starts[role][1], r.starts[role][2]
-        if sym not in grammar.productive:
-            p.add(line, col, f"start symbol '{sym}' ({role}) derives no finite action string",
-                  "every recursion needs a way out (a non-recursive alternative)")
-    p.raise_if_any()
-    for nt in nt_order:
+    for nt in grammar.nonterminals:
         if nt not in grammar.productive:
             line, col = r.lhs_order.get(nt, (1, 1))
             warnings.append(f"{p.where(line, col)}: nonterminal '{nt}' derives no finite "
                             f"string; its alternatives are never used")
     reach: set[str] = set()
-    for sym in starts.values():
+    for sym in grammar.starts.values():
         reach |= grammar.reachable_from(sym)
-    for nt in nt_order:
+    for nt in grammar.nonterminals:
         if nt not in reach:
             line, col = r.lhs_order.get(nt, (1, 1))
             warnings.append(f"{p.where(line, col)}: nonterminal '{nt}' is unreachable from "
@@ -598,10 +639,7 @@ def _build(text: str, source: str) -> Grammar:
         if t not in reach:
             warnings.append(f"{p.where(line, col)}: terminal '{t}' is unreachable from every "
                             f"start symbol")
-    for w in warnings:
-        log.warning("%s", w)
-    grammar.warnings = tuple(warnings)
-    return grammar
+    return warnings
 
 
 def load_grammar_text(text: str, source: str = "<string>") -> Grammar:
