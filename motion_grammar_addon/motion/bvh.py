@@ -17,7 +17,7 @@ import logging
 import math
 import re
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -94,99 +94,45 @@ class _Tokens:
         return value
 
 
-def _parse_hierarchy(tokens: _Tokens) -> Skeleton:
-    # Over 80 lines on purpose: a line-by-line state machine over the HIERARCHY block with
-    # file:line errors; the states share the stack and counters.
-    first = tokens.peek()
-    if first is None and tokens.motion_line is not None:
-        raise tokens.error("missing HIERARCHY: the file starts with its MOTION block",
-                           tokens.motion_line,
-                           hint="a BVH file starts with HIERARCHY then ROOT; restore the "
-                                "skeleton definition before MOTION")
-    if first is None or first.upper() != "HIERARCHY":
-        raise tokens.error(f"not a BVH file: expected 'HIERARCHY', found "
-                           f"{first!r}" if first else "not a BVH file: it is empty",
-                           hint="a BVH file starts with HIERARCHY then ROOT")
-    tokens.expect("HIERARCHY")
-    names: list[str] = []
-    parents: list[int] = []
-    offsets: list[list[float]] = []
-    channels: list[tuple[str, ...]] = []
-    end_sites: dict[int, np.ndarray] = {}
-    name_lines: dict[str, int] = {}
+@dataclass
+class _Joints:
+    """The skeleton as a HIERARCHY parser collects it, joint by joint."""
 
+    names: list[str] = field(default_factory=list)
+    parents: list[int] = field(default_factory=list)
+    offsets: list = field(default_factory=list)
+    channels: list[tuple[str, ...]] = field(default_factory=list)
+    end_sites: dict[int, np.ndarray] = field(default_factory=dict)
+
+    def add(self, name: str, parent: int, offset, chans: tuple[str, ...] = ()) -> int:
+        self.names.append(name)
+        self.parents.append(parent)
+        self.offsets.append(offset)
+        self.channels.append(chans)
+        return len(self.names) - 1
+
+    def skeleton(self) -> Skeleton:
+        return Skeleton(self.names, np.array(self.parents),
+                        np.array(self.offsets).reshape(-1, 3), self.channels, self.end_sites)
+
+
+def _parse_hierarchy(tokens: _Tokens) -> Skeleton:
+    """The skeleton of any HIERARCHY, token by token, with file:line errors."""
+    _expect_start(tokens)
+    joints = _Joints()
+    name_lines: dict[str, int] = {}
     tok, line = tokens.next("'ROOT'")
     if tok.upper() != "ROOT":
         raise tokens.error(f"expected 'ROOT', found {tok!r}", line)
-
-    # Iterative descent: stack holds the joint index whose '{' block we are inside.
-    def open_joint(parent: int, line: int) -> None:
-        name_parts = [t for t in tokens.rest_of_line(line)]
-        brace_on_line = bool(name_parts) and name_parts[-1] == "{"
-        if brace_on_line:
-            name_parts = name_parts[:-1]
-        if not name_parts:
-            raise tokens.error("joint without a name", line)
-        name = " ".join(name_parts)
-        if name in name_lines:
-            raise tokens.error(f"duplicate joint name {name!r} (first defined on line "
-                               f"{name_lines[name]})", line,
-                               hint="joint names must be unique")
-        name_lines[name] = line
-        if not brace_on_line:
-            tokens.expect("{")
-        tokens.expect("OFFSET")
-        offset = [tokens.number(f"OFFSET of {name!r}") for _ in range(3)]
-        chans: tuple[str, ...] = ()
-        if (tokens.peek() or "").upper() == "CHANNELS":
-            tokens.next("CHANNELS")
-            ntok, nline = tokens.next("the channel count")
-            try:
-                count = int(ntok)
-            except ValueError:
-                raise tokens.error(f"expected the channel count of {name!r}, found {ntok!r}",
-                                   nline) from None
-            if count < 0:
-                raise tokens.error(f"negative channel count {count} for {name!r}", nline)
-            parsed = []
-            for _ in range(count):
-                ctok, cline = tokens.next(f"a channel name of {name!r}")
-                canonical = _CANONICAL_CHANNEL.get(ctok.lower())
-                if canonical is None:
-                    raise tokens.error(f"unknown channel {ctok!r} for joint {name!r}", cline,
-                                       hint="channels are X/Y/Z + position/rotation")
-                parsed.append(canonical)
-            if len(set(parsed)) != len(parsed):
-                raise tokens.error(f"joint {name!r} repeats a channel: {parsed}", nline)
-            chans = tuple(parsed)
-        names.append(name)
-        parents.append(parent)
-        offsets.append(offset)
-        channels.append(chans)
-
-    open_joint(-1, line)
-    stack = [0]
+    _read_joint(tokens, joints, -1, line, name_lines)
+    stack = [0]       # iterative descent: the joints whose '{' block we are inside
     while stack:
         tok, line = tokens.next("'JOINT', 'End Site' or '}'")
         upper = tok.upper()
         if upper == "JOINT":
-            open_joint(stack[-1], line)
-            stack.append(len(names) - 1)
+            stack.append(_read_joint(tokens, joints, stack[-1], line, name_lines))
         elif upper == "END":
-            rest = tokens.rest_of_line(line)
-            brace = bool(rest) and rest[-1] == "{"
-            if brace:
-                rest = rest[:-1]
-            if [r.upper() for r in rest] != ["SITE"]:
-                raise tokens.error(f"expected 'End Site', found 'End {' '.join(rest)}'", line)
-            if not brace:
-                tokens.expect("{")
-            tokens.expect("OFFSET")
-            site = [tokens.number(f"End Site OFFSET of {names[stack[-1]]!r}") for _ in range(3)]
-            tokens.expect("}")
-            if stack[-1] in end_sites:
-                raise tokens.error(f"joint {names[stack[-1]]!r} has two End Sites", line)
-            end_sites[stack[-1]] = np.array(site)
+            _read_end_site(tokens, joints, stack[-1], line)
         elif tok == "}":
             stack.pop()
         elif upper == "ROOT":
@@ -200,8 +146,95 @@ def _parse_hierarchy(tokens: _Tokens) -> Skeleton:
             raise tokens.error("a second ROOT is not supported", line,
                                hint="export one skeleton per BVH file")
         raise tokens.error(f"unexpected {tok!r} after the hierarchy, expected 'MOTION'", line)
-    return Skeleton(names, np.array(parents), np.array(offsets).reshape(-1, 3), channels,
-                    end_sites)
+    return joints.skeleton()
+
+
+def _expect_start(tokens: _Tokens) -> None:
+    """The opening ``HIERARCHY`` keyword, or the error naming what the file starts with."""
+    first = tokens.peek()
+    if first is None and tokens.motion_line is not None:
+        raise tokens.error("missing HIERARCHY: the file starts with its MOTION block",
+                           tokens.motion_line,
+                           hint="a BVH file starts with HIERARCHY then ROOT; restore the "
+                                "skeleton definition before MOTION")
+    if first is None or first.upper() != "HIERARCHY":
+        raise tokens.error(f"not a BVH file: expected 'HIERARCHY', found "
+                           f"{first!r}" if first else "not a BVH file: it is empty",
+                           hint="a BVH file starts with HIERARCHY then ROOT")
+    tokens.expect("HIERARCHY")
+
+
+def _read_joint(tokens: _Tokens, joints: _Joints, parent: int, line: int,
+                name_lines: dict[str, int]) -> int:
+    """A ROOT/JOINT statement after its keyword: name, '{', OFFSET, CHANNELS; its index."""
+    name_parts = [t for t in tokens.rest_of_line(line)]
+    brace_on_line = bool(name_parts) and name_parts[-1] == "{"
+    if brace_on_line:
+        name_parts = name_parts[:-1]
+    if not name_parts:
+        raise tokens.error("joint without a name", line)
+    name = " ".join(name_parts)
+    if name in name_lines:
+        raise tokens.error(f"duplicate joint name {name!r} (first defined on line "
+                           f"{name_lines[name]})", line,
+                           hint="joint names must be unique")
+    name_lines[name] = line
+    if not brace_on_line:
+        tokens.expect("{")
+    tokens.expect("OFFSET")
+    offset = [tokens.number(f"OFFSET of {name!r}") for _ in range(3)]
+    chans: tuple[str, ...] = ()
+    if (tokens.peek() or "").upper() == "CHANNELS":
+        chans = _read_channels(tokens, name)
+    return joints.add(name, parent, offset, chans)
+
+
+def _read_channels(tokens: _Tokens, name: str) -> tuple[str, ...]:
+    """``CHANNELS n c1 .. cn`` of joint ``name``, canonical channel names."""
+    tokens.next("CHANNELS")
+    ntok, nline = tokens.next("the channel count")
+    try:
+        count = int(ntok)
+    except ValueError:
+        raise tokens.error(f"expected the channel count of {name!r}, found {ntok!r}",
+                           nline) from None
+    if count < 0:
+        raise tokens.error(f"negative channel count {count} for {name!r}", nline)
+    parsed = []
+    for _ in range(count):
+        ctok, cline = tokens.next(f"a channel name of {name!r}")
+        canonical = _CANONICAL_CHANNEL.get(ctok.lower())
+        if canonical is None:
+            raise tokens.error(f"unknown channel {ctok!r} for joint {name!r}", cline,
+                               hint="channels are X/Y/Z + position/rotation")
+        parsed.append(canonical)
+    if len(set(parsed)) != len(parsed):
+        raise tokens.error(f"joint {name!r} repeats a channel: {parsed}", nline)
+    return tuple(parsed)
+
+
+def _read_end_site(tokens: _Tokens, joints: _Joints, joint: int, line: int) -> None:
+    """An ``End Site { OFFSET x y z }`` block of ``joint`` after its ``End`` keyword."""
+    rest = tokens.rest_of_line(line)
+    brace = bool(rest) and rest[-1] == "{"
+    if brace:
+        rest = rest[:-1]
+    if [r.upper() for r in rest] != ["SITE"]:
+        raise tokens.error(f"expected 'End Site', found 'End {' '.join(rest)}'", line)
+    if not brace:
+        tokens.expect("{")
+    tokens.expect("OFFSET")
+    site = [tokens.number(f"End Site OFFSET of {joints.names[joint]!r}") for _ in range(3)]
+    tokens.expect("}")
+    if joint in joints.end_sites:
+        raise tokens.error(f"joint {joints.names[joint]!r} has two End Sites", line)
+    joints.end_sites[joint] = np.array(site)
+
+
+# _fast_hierarchy's states: 0 before HIERARCHY, 1 expect ROOT, 2 expect '{' of a joint,
+# 3 expect its OFFSET, 4 CHANNELS / JOINT / End / '}', 5 JOINT / End / '}', 6 expect '{' of
+# an End Site, 7 expect its OFFSET, 8 expect its '}', 9 hierarchy closed
+_FAST_CLOSED = 9
 
 
 def _fast_hierarchy(text: str) -> Skeleton | None:
@@ -213,89 +246,74 @@ def _fast_hierarchy(text: str) -> Skeleton | None:
     anything else (including every error) returns None so that the line-numbered parser
     runs and names the problem.
     """
-    # Over 80 lines on purpose: the same state machine without the per-line error bookkeeping, for
-    # well-formed files (the import's fast path, same values).
-    names: list[str] = []
-    parents: list[int] = []
-    offsets: list[tuple[float, float, float]] = []
-    channels: list[tuple[str, ...]] = []
-    end_sites: dict[int, np.ndarray] = {}
+    joints = _Joints()
     seen: set[str] = set()
     stack: list[int] = []
-    canonical = _CANONICAL_CHANNEL
-    isfinite = math.isfinite
-    # states: 0 before HIERARCHY, 1 expect ROOT, 2 expect '{' of a joint, 3 expect its OFFSET,
-    # 4 CHANNELS / JOINT / End / '}', 5 JOINT / End / '}', 6 expect '{' of an End Site,
-    # 7 expect its OFFSET, 8 expect its '}', 9 hierarchy closed
     state = 0
     try:
         for line in text.splitlines():
             toks = line.split()
-            if not toks:
-                continue
-            head = toks[0].upper()
-            if state == 0:
-                if len(toks) != 1 or head != "HIERARCHY":
+            if toks:
+                state = _fast_statement(toks, state, joints, seen, stack)
+                if state is None:
                     return None
-                state = 1
-            elif state in (1, 4, 5) and head in ("ROOT", "JOINT"):
-                if (head == "ROOT") != (state == 1) or not 2 <= len(toks) <= 3:
-                    return None
-                name = toks[1]
-                if name == "{" or name in seen or (len(toks) == 3 and toks[2] != "{"):
-                    return None
-                seen.add(name)
-                names.append(name)
-                parents.append(stack[-1] if stack else -1)
-                channels.append(())
-                stack.append(len(names) - 1)
-                state = 3 if len(toks) == 3 else 2
-            elif state in (2, 6):
-                if len(toks) != 1 or toks[0] != "{":
-                    return None
-                state += 1
-            elif state in (3, 7):
-                if len(toks) != 4 or head != "OFFSET":
-                    return None
-                offset = (float(toks[1]), float(toks[2]), float(toks[3]))
-                if not (isfinite(offset[0]) and isfinite(offset[1]) and isfinite(offset[2])):
-                    return None
-                if state == 3:
-                    offsets.append(offset)
-                    state = 4
-                else:
-                    end_sites[stack[-1]] = np.array(offset)
-                    state = 8
-            elif state == 4 and head == "CHANNELS":
-                count = int(toks[1])
-                if count < 0 or len(toks) != 2 + count:
-                    return None
-                chans = tuple(canonical[c.lower()] for c in toks[2:])
-                if len(set(chans)) != count:
-                    return None
-                channels[-1] = chans
-                state = 5
-            elif state in (4, 5) and head == "END":
-                if not 2 <= len(toks) <= 3 or toks[1].upper() != "SITE" \
-                        or (len(toks) == 3 and toks[2] != "{") or stack[-1] in end_sites:
-                    return None
-                state = 7 if len(toks) == 3 else 6
-            elif state in (4, 5, 8) and toks[0] == "}":
-                if len(toks) != 1:
-                    return None
-                if state == 8:
-                    state = 5
-                else:
-                    stack.pop()
-                    state = 5 if stack else 9
-            else:
-                return None
     except (ValueError, KeyError, IndexError):
         return None
-    if state != 9:
-        return None
-    return Skeleton(names, np.array(parents), np.array(offsets).reshape(-1, 3), channels,
-                    end_sites)
+    return joints.skeleton() if state == _FAST_CLOSED else None
+
+
+def _fast_statement(toks: list[str], state: int, joints: _Joints, seen: set[str],
+                    stack: list[int]) -> int | None:
+    """The state after one statement of a plainly written HIERARCHY (None: not plain, let the
+    line-numbered parser read the file); ValueError/KeyError/IndexError mean the same."""
+    head = toks[0].upper()
+    if state == 0:
+        return 1 if len(toks) == 1 and head == "HIERARCHY" else None
+    if state in (1, 4, 5) and head in ("ROOT", "JOINT"):
+        if (head == "ROOT") != (state == 1) or not 2 <= len(toks) <= 3:
+            return None
+        name = toks[1]
+        if name == "{" or name in seen or (len(toks) == 3 and toks[2] != "{"):
+            return None
+        seen.add(name)
+        stack.append(joints.add(name, stack[-1] if stack else -1, None))
+        return 3 if len(toks) == 3 else 2
+    if state in (2, 6):
+        return state + 1 if len(toks) == 1 and toks[0] == "{" else None
+    if state in (3, 7):
+        if len(toks) != 4 or head != "OFFSET":
+            return None
+        offset = (float(toks[1]), float(toks[2]), float(toks[3]))
+        if not (math.isfinite(offset[0]) and math.isfinite(offset[1])
+                and math.isfinite(offset[2])):
+            return None
+        if state == 3:
+            joints.offsets[-1] = offset
+            return 4
+        joints.end_sites[stack[-1]] = np.array(offset)
+        return 8
+    if state == 4 and head == "CHANNELS":
+        count = int(toks[1])
+        if count < 0 or len(toks) != 2 + count:
+            return None
+        chans = tuple(_CANONICAL_CHANNEL[c.lower()] for c in toks[2:])
+        if len(set(chans)) != count:
+            return None
+        joints.channels[-1] = chans
+        return 5
+    if state in (4, 5) and head == "END":
+        if not 2 <= len(toks) <= 3 or toks[1].upper() != "SITE" \
+                or (len(toks) == 3 and toks[2] != "{") or stack[-1] in joints.end_sites:
+            return None
+        return 7 if len(toks) == 3 else 6
+    if state in (4, 5, 8) and toks[0] == "}":
+        if len(toks) != 1:
+            return None
+        if state == 8:
+            return 5
+        stack.pop()
+        return 5 if stack else _FAST_CLOSED
+    return None
 
 
 _HEADER_PATTERNS = {"Frames": r"Frames", "Frame Time": r"Frame\s*Time"}
