@@ -31,6 +31,8 @@ the capture does not have could keep such a foot still.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from ..motion.fk import pose_kinematics
@@ -168,9 +170,9 @@ def lock_feet(skeleton, root: np.ndarray, rot: np.ndarray, raw_root: np.ndarray,
 
     ``root``/``rot``: the stitched motion; ``raw_root``/``raw_rot``: the placed clips before
     stitching (the capture); ``bounds`` = [0, seam_1, ..., seam_n, F] as for the stitch.
+    Per leg: its contacts (``_leg_contacts``), then the foot's target orientation, height and
+    floor position, then the two-bone IK over the frames that change.
     """
-    # Over 80 lines on purpose: one pass over every seam and both legs on shared (F, J) arrays
-    # (contacts, pins, two-bone IK, ramps); splitting it copies those arrays per step.
     legs = _legs(skeleton)
     frames = len(root)
     seams = [int(s) for s in bounds[1:-1] if 0 < s < frames]
@@ -185,128 +187,174 @@ def lock_feet(skeleton, root: np.ndarray, rot: np.ndarray, raw_root: np.ndarray,
     rot = rot.copy()
     for hip, knee, ankle, toe in legs:
         toe_off = np.asarray(skeleton.offsets[toe], dtype=np.float64)
-        planted, toe_mode = contact_steps(raw_pos, toe, ankle, seams)
-        step_runs = contact_runs(planted)
-        # frame runs [a, b] of the contacts (a planted step t joins frames t and t + 1)
-        runs = [(a, b + 1) for a, b in step_runs]
-        chosen = [r for r in runs if window[r[0]:r[1] + 1].any()]
-        # contacts with (almost) no frame between them, e.g. one ending at a seam and one
-        # beginning there, are one contact: the foot cannot jump from one anchor to the other
-        merged = []
-        for a, b in chosen:
-            if merged and a - merged[-1][1] <= MIN_SWING:
-                planted[merged[-1][1]:a] = True
-                merged[-1] = (merged[-1][0], b)
-            else:
-                merged.append((a, b))
-        chosen = merged
-        runs = [r for r in runs if not any(c[0] <= r[0] and r[1] <= c[1] for c in chosen)] + chosen
+        c = _leg_contacts(raw_pos, toe, ankle, seams, window)
         # the capture's foot travel (seam cut removed): corrections move along it
         travel = np.r_[0.0, np.cumsum(np.linalg.norm(
             _capture_steps(raw_pos[:, toe], seams), axis=1) + TRAVEL_EPS)]
-        in_run = np.zeros(frames, dtype=bool)
-        other = np.zeros(frames, dtype=bool)
-        for a, b in runs:
-            (in_run if (a, b) in chosen else other)[a:b + 1] = True
-        # which joint holds the foot: the toe (toe-mode steps), else the heel
-        step_in = in_run[:-1] & in_run[1:] & planted
-        toe_frame = np.zeros(frames, dtype=bool)
-        toe_frame[:-1] |= step_in & toe_mode
-        toe_frame[1:] |= step_in & toe_mode
-        heel_frame = in_run & ~toe_frame
-        # a joint held on both sides of a seam gets the seam's jump split (thesis Stitch, the
-        # two clips' planted heights meet halfway); held on one side only it keeps the
-        # capture's own height and angle there, and the jump goes to the frames it is free
-        straddle = {}
-        for name, mode in (("toe", step_in & toe_mode), ("heel", step_in & ~toe_mode)):
-            mask = np.zeros(frames, dtype=bool)
-            for a, b in contact_runs(mode):
-                if any(a < s <= b for s in seams):
-                    mask[a:b + 2] = True
-            straddle[name] = mask
-        own_toe = toe_frame & ~straddle["toe"]
-        own_heel = heel_frame & ~straddle["heel"]
-        # corrections are known where a joint holds the foot and are zero far from chosen
-        # contacts and on other contacts (those stay as captured); in between they are
-        # interpolated along the foot's travel
-        far = other | ~_dilate(in_run, RAMP)
-        far_z = other | ~_dilate(in_run, Z_RAMP)
-
-        # --- orientation: the capture's, seam jump stitched; where the toe holds the foot on
-        # one side of a seam, unstitched (the foot turns about the heel in its free frames)
-        q_capture = raw_world[:, ankle]
-        q_stitched = q_capture.copy()
-        stitch_all(None, q_stitched, bounds, delta)
-        # a heel-held foot near the toe-held part of its contact turns between the two
-        heel_keyed = heel_frame & ~_dilate(toe_frame, Z_RAMP)
-        own_q = own_toe | (own_heel & heel_keyed)
-        q_key = np.zeros((frames, 3))
-        q_key[own_q] = quat_log(quat_mul(quat_inv(q_stitched[own_q]), q_capture[own_q]))
-        q_foot = quat_mul(q_stitched, quat_exp(_interp_keys(travel, far | toe_frame | heel_keyed,
-                                                            q_key)))
+        q_foot = _foot_orientation(raw_world[:, ankle], c, travel, bounds, delta)
         foot_vec = quat_rotate(q_foot, np.broadcast_to(toe_off, (frames, 3)))   # ankle -> toe
-
-        # --- height: the capture's, seam jump stitched, of the toe or, while only the heel is
-        # down, of the ankle (the toe then follows the foot's angle)
-        heights = []
-        for joint, held, own in ((toe, toe_frame, own_toe), (ankle, heel_frame, own_heel)):
-            z_capture = raw_pos[:, joint, 2]
-            z_stitched = z_capture.copy()
-            stitch_all(z_stitched, None, bounds, delta)
-            z_key = np.zeros((frames, 1))
-            z_key[own, 0] = z_capture[own] - z_stitched[own]
-            heights.append(z_stitched + _interp_keys(travel, far_z | held, z_key)[:, 0])
-        z_target = np.where(heel_frame, heights[1] + foot_vec[:, 2], heights[0])
-        # never below the floor (nor below the capture's own toe, where that is lower): a
-        # stitched jump can push a foot that sets down by itself into the floor
-        z_target = np.maximum(z_target, np.minimum(raw_pos[:, toe, 2], 0.0))
-
-        # --- position on the floor. The capture's toe path with the seams' cuts taken out
-        # (``track``) differs from the placed clips by a constant per clip (``cut``); far from
-        # seams the foot is where its clip puts it, over a chosen contact it stays put (at
-        # the mean of the stitched foot over the contact, the stitched body's own choice), and
-        # in between the offset is interpolated along the foot's travel: the seam's jump is
-        # absorbed while the foot swings, never while it stands
-        raw_xy = raw_pos[:, toe, :2]
-        track = raw_xy[0] + np.vstack([np.zeros((1, 2)), np.cumsum(
-            _capture_steps(raw_xy, seams), axis=0)])
-        xy_key = raw_xy - track
-        xy_keys = other | ~(_dilate(in_run, RAMP) | window)
-        # a held toe moves as the capture's does over its still steps (a slow pivot or creep
-        # is kept; the touch-down and push-off slides and the stitch's drift are taken out);
-        # a held heel likewise, the toe turning about it with the foot
-        toe_step = _capture_steps(raw_xy, seams)
-        ank_step = _capture_steps(raw_pos[:, ankle, :2], seams)
-        toe_inc = np.where(np.linalg.norm(toe_step, axis=1, keepdims=True) < CORE_STEP,
-                           toe_step, 0.0)
-        heel_inc = np.diff(foot_vec[:, :2], axis=0) + np.where(
-            np.linalg.norm(ank_step, axis=1, keepdims=True) < CORE_STEP, ank_step, 0.0)
-        base = pos[:, toe, :2]
-        for a, b in chosen:
-            inc = np.where(toe_mode[a:b, None], toe_inc[a:b], heel_inc[a:b])
-            d = np.vstack([np.zeros((1, 2)), np.cumsum(inc, axis=0)])
-            anchor = np.mean(base[a:b + 1] - d, axis=0)
-            xy_key[a:b + 1] = anchor + d - track[a:b + 1]
-        xy_keys |= in_run
-        xy_target = track + _interp_keys(travel, xy_keys, xy_key)
-
+        z_target = _foot_height(raw_pos, toe, ankle, c, travel, foot_vec, bounds, delta)
+        xy_target = _foot_floor_position(raw_pos, pos, toe, ankle, c, travel, foot_vec, seams,
+                                         window)
         target = np.column_stack([xy_target, z_target])
         changed = window | (np.abs(target - pos[:, toe]).max(axis=1) > 1e-9)
         idx = np.flatnonzero(changed)
         if not idx.size:
             continue
-        # the heel comes up for a held toe (fading out over Z_RAMP frames after it lets go),
-        # not for a foot in the air that merely cannot reach its path
-        held = np.where(toe_frame, 0, Z_RAMP + 1).astype(np.float64)
-        for shift in range(1, Z_RAMP + 1):
-            held[shift:] = np.minimum(held[shift:], held[:-shift] + shift)
-            held[:-shift] = np.minimum(held[:-shift], held[shift:] + shift)
-        raise_weight = np.clip(1.0 - held / (Z_RAMP + 1), 0.0, 1.0)
+        raise_weight = _heel_raise_weight(c.toe_frame)
         rot[idx] = _leg_ik(rot[idx], pos[idx], world[idx], parents, hip, knee, ankle,
                            target[idx], q_foot[idx], toe_off, skeleton.offsets[knee],
                            skeleton.offsets[ankle], knee_hinge(skeleton, rot, knee),
                            raise_weight[idx])
     return rot
+
+
+@dataclass
+class _LegContacts:
+    """One leg's contacts around the seams, as frame masks (F,) unless noted."""
+
+    planted: np.ndarray      # (F-1,) planted steps, chosen contacts merged
+    toe_mode: np.ndarray     # (F-1,) steps the toe holds (else the heel)
+    chosen: list[tuple[int, int]]   # frame runs pinned (they touch a seam's window)
+    in_run: np.ndarray       # frames of chosen contacts
+    other: np.ndarray        # frames of contacts left as captured
+    toe_frame: np.ndarray    # the toe holds the foot
+    heel_frame: np.ndarray   # the heel does
+    own_toe: np.ndarray      # the toe holds it on one side of a seam only (keeps the capture's)
+    own_heel: np.ndarray
+    far: np.ndarray          # corrections are zero here (position and angle) ...
+    far_z: np.ndarray        # ... and height
+
+
+def _leg_contacts(raw_pos: np.ndarray, toe: int, ankle: int, seams: list[int],
+                  window: np.ndarray) -> _LegContacts:
+    """Which contacts of one leg are pinned, which joint holds the foot on each frame, and
+    where its corrections are known to be zero."""
+    frames = len(window)
+    planted, toe_mode = contact_steps(raw_pos, toe, ankle, seams)
+    # frame runs [a, b] of the contacts (a planted step t joins frames t and t + 1)
+    runs = [(a, b + 1) for a, b in contact_runs(planted)]
+    chosen = [r for r in runs if window[r[0]:r[1] + 1].any()]
+    # contacts with (almost) no frame between them, e.g. one ending at a seam and one
+    # beginning there, are one contact: the foot cannot jump from one anchor to the other
+    merged = []
+    for a, b in chosen:
+        if merged and a - merged[-1][1] <= MIN_SWING:
+            planted[merged[-1][1]:a] = True
+            merged[-1] = (merged[-1][0], b)
+        else:
+            merged.append((a, b))
+    chosen = merged
+    runs = [r for r in runs if not any(c[0] <= r[0] and r[1] <= c[1] for c in chosen)] + chosen
+    in_run = np.zeros(frames, dtype=bool)
+    other = np.zeros(frames, dtype=bool)
+    for a, b in runs:
+        (in_run if (a, b) in chosen else other)[a:b + 1] = True
+    # which joint holds the foot: the toe (toe-mode steps), else the heel
+    step_in = in_run[:-1] & in_run[1:] & planted
+    toe_frame = np.zeros(frames, dtype=bool)
+    toe_frame[:-1] |= step_in & toe_mode
+    toe_frame[1:] |= step_in & toe_mode
+    heel_frame = in_run & ~toe_frame
+    # a joint held on both sides of a seam gets the seam's jump split (thesis Stitch, the
+    # two clips' planted heights meet halfway); held on one side only it keeps the
+    # capture's own height and angle there, and the jump goes to the frames it is free
+    straddle = {}
+    for name, mode in (("toe", step_in & toe_mode), ("heel", step_in & ~toe_mode)):
+        mask = np.zeros(frames, dtype=bool)
+        for a, b in contact_runs(mode):
+            if any(a < s <= b for s in seams):
+                mask[a:b + 2] = True
+        straddle[name] = mask
+    # corrections are known where a joint holds the foot and are zero far from chosen
+    # contacts and on other contacts (those stay as captured); in between they are
+    # interpolated along the foot's travel
+    return _LegContacts(planted=planted, toe_mode=toe_mode, chosen=chosen, in_run=in_run,
+                        other=other, toe_frame=toe_frame, heel_frame=heel_frame,
+                        own_toe=toe_frame & ~straddle["toe"],
+                        own_heel=heel_frame & ~straddle["heel"],
+                        far=other | ~_dilate(in_run, RAMP),
+                        far_z=other | ~_dilate(in_run, Z_RAMP))
+
+
+def _foot_orientation(q_capture: np.ndarray, c: _LegContacts, travel: np.ndarray,
+                      bounds: list[int], delta: int) -> np.ndarray:
+    """World foot orientation (F, 4): the capture's, seam jump stitched; where the toe holds
+    the foot on one side of a seam, unstitched (the foot turns about the heel in its free
+    frames)."""
+    q_stitched = q_capture.copy()
+    stitch_all(None, q_stitched, bounds, delta)
+    # a heel-held foot near the toe-held part of its contact turns between the two
+    heel_keyed = c.heel_frame & ~_dilate(c.toe_frame, Z_RAMP)
+    own_q = c.own_toe | (c.own_heel & heel_keyed)
+    q_key = np.zeros((len(q_capture), 3))
+    q_key[own_q] = quat_log(quat_mul(quat_inv(q_stitched[own_q]), q_capture[own_q]))
+    return quat_mul(q_stitched, quat_exp(_interp_keys(travel, c.far | c.toe_frame | heel_keyed,
+                                                      q_key)))
+
+
+def _foot_height(raw_pos: np.ndarray, toe: int, ankle: int, c: _LegContacts,
+                 travel: np.ndarray, foot_vec: np.ndarray, bounds: list[int],
+                 delta: int) -> np.ndarray:
+    """Target toe height (F,): the capture's, seam jump stitched, of the toe or, while only
+    the heel is down, of the ankle (the toe then follows the foot's angle)."""
+    frames = len(raw_pos)
+    heights = []
+    for joint, held, own in ((toe, c.toe_frame, c.own_toe), (ankle, c.heel_frame, c.own_heel)):
+        z_capture = raw_pos[:, joint, 2]
+        z_stitched = z_capture.copy()
+        stitch_all(z_stitched, None, bounds, delta)
+        z_key = np.zeros((frames, 1))
+        z_key[own, 0] = z_capture[own] - z_stitched[own]
+        heights.append(z_stitched + _interp_keys(travel, c.far_z | held, z_key)[:, 0])
+    z_target = np.where(c.heel_frame, heights[1] + foot_vec[:, 2], heights[0])
+    # never below the floor (nor below the capture's own toe, where that is lower): a
+    # stitched jump can push a foot that sets down by itself into the floor
+    return np.maximum(z_target, np.minimum(raw_pos[:, toe, 2], 0.0))
+
+
+def _foot_floor_position(raw_pos: np.ndarray, pos: np.ndarray, toe: int, ankle: int,
+                         c: _LegContacts, travel: np.ndarray, foot_vec: np.ndarray,
+                         seams: list[int], window: np.ndarray) -> np.ndarray:
+    """Target toe position on the floor (F, 2).
+
+    The capture's toe path with the seams' cuts taken out (``track``) differs from the placed
+    clips by a constant per clip; far from seams the foot is where its clip puts it, over a
+    chosen contact it stays put (at the mean of the stitched foot over the contact, the
+    stitched body's own choice), and in between the offset is interpolated along the foot's
+    travel: the seam's jump is absorbed while the foot swings, never while it stands."""
+    raw_xy = raw_pos[:, toe, :2]
+    track = raw_xy[0] + np.vstack([np.zeros((1, 2)), np.cumsum(
+        _capture_steps(raw_xy, seams), axis=0)])
+    xy_key = raw_xy - track
+    xy_keys = c.other | ~(_dilate(c.in_run, RAMP) | window)
+    # a held toe moves as the capture's does over its still steps (a slow pivot or creep
+    # is kept; the touch-down and push-off slides and the stitch's drift are taken out);
+    # a held heel likewise, the toe turning about it with the foot
+    toe_step = _capture_steps(raw_xy, seams)
+    ank_step = _capture_steps(raw_pos[:, ankle, :2], seams)
+    toe_inc = np.where(np.linalg.norm(toe_step, axis=1, keepdims=True) < CORE_STEP,
+                       toe_step, 0.0)
+    heel_inc = np.diff(foot_vec[:, :2], axis=0) + np.where(
+        np.linalg.norm(ank_step, axis=1, keepdims=True) < CORE_STEP, ank_step, 0.0)
+    base = pos[:, toe, :2]
+    for a, b in c.chosen:
+        inc = np.where(c.toe_mode[a:b, None], toe_inc[a:b], heel_inc[a:b])
+        d = np.vstack([np.zeros((1, 2)), np.cumsum(inc, axis=0)])
+        anchor = np.mean(base[a:b + 1] - d, axis=0)
+        xy_key[a:b + 1] = anchor + d - track[a:b + 1]
+    xy_keys |= c.in_run
+    return track + _interp_keys(travel, xy_keys, xy_key)
+
+
+def _heel_raise_weight(toe_frame: np.ndarray) -> np.ndarray:
+    """How far the heel may come up (F,): fully for a held toe, fading out over Z_RAMP frames
+    after it lets go; not for a foot in the air that merely cannot reach its path."""
+    held = np.where(toe_frame, 0, Z_RAMP + 1).astype(np.float64)
+    for shift in range(1, Z_RAMP + 1):
+        held[shift:] = np.minimum(held[shift:], held[:-shift] + shift)
+        held[:-shift] = np.minimum(held[:-shift], held[shift:] + shift)
+    return np.clip(1.0 - held / (Z_RAMP + 1), 0.0, 1.0)
 
 
 def _heel_raise(P: np.ndarray, v: np.ndarray, d_max: np.ndarray,
