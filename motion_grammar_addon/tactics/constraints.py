@@ -109,75 +109,106 @@ def build_constraints(diagram: Diagram, roles: dict[str, PlayerRole]) -> list[Co
                               note=f"{p.id} starts at its circle"))
         travels = False
         for k, seg in enumerate(role.segments):
-            terms = tuple(sorted(seg.terminals))
             if seg.path:
                 travels = True
-                out.append(Constraint("path", p.id, seg.element, k, "during", path=seg.path,
-                                      tolerance=PATH_TOLERANCE, terminals=terms,
-                                      note=f"{p.id} follows the drawn path"))
-                out.append(Constraint("pos", p.id, seg.element, k, "end", point=seg.path[-1],
-                                      tolerance=POS_TOLERANCE, terminals=terms,
-                                      note=f"{p.id} arrives at the end of the path"))
-            if seg.kind == "pass":
-                e = diagram.elements[seg.element]
-                rrole = roles[e.to]
-                rk = _segment_of(rrole, seg.element, "catch")
-                catch_at = rrole.segments[rk].start
-                out.append(Constraint("dir", p.id, seg.element, k, "release", point=catch_at,
-                                      target=e.to, tolerance=HEADING_TOLERANCE,
-                                      terminals=("pass",), note=f"{p.id} faces {e.to} to pass"))
-                flight = math.dist(seg.start, catch_at) / PASS_SPEED
-                synch.append(Constraint(
-                    "synch", p.id, seg.element, k, "release", partner=e.to,
-                    partner_element=seg.element, partner_segment=rk, partner_event="catch",
-                    offset=flight, tolerance=SYNCH_TOLERANCE, terminals=("pass",),
-                    note=f"{e.to} catches {flight:.2f} s after {p.id} releases "
-                         f"({math.dist(seg.start, catch_at):.1f} m at {PASS_SPEED:g} m/s)"))
-            elif seg.kind in ("shoot", "layup"):
-                out.append(Constraint("dir", p.id, seg.element, k, "shot", point=(0.0, 0.0),
-                                      target="rim", tolerance=HEADING_TOLERANCE,
-                                      terminals=(seg.kind,), note=f"{p.id} faces the rim"))
-                if seg.kind == "layup":
-                    out.append(Constraint("dist", p.id, seg.element, k, "shot", target="rim",
-                                          point=(0.0, 0.0), high=court.LAYUP_DISTANCE,
-                                          terminals=("layup",),
-                                          note="a layup is taken near the rim"))
-            elif seg.kind == "screen":
-                e = diagram.elements[seg.element]
-                drole = roles[e.on]
-                dk = _segment_of(drole, seg.element, "push")
-                synch.append(Constraint(
-                    "synch", p.id, seg.element, k, "screen", partner=e.on,
-                    partner_element=seg.element, partner_segment=dk, partner_event="push",
-                    offset=0.0, tolerance=SYNCH_TOLERANCE, terminals=("screen",),
-                    note=f"{e.on} pushes against {p.id}'s screen at contact"))
-            elif seg.kind == "push":
-                e = diagram.elements[seg.element]
-                sk = _segment_of(roles[e.player], seg.element, "screen")
-                out.append(Constraint("dist", p.id, seg.element, k, "push", partner=e.player,
-                                      partner_element=seg.element, partner_segment=sk,
-                                      partner_event="screen",
-                                      high=CONTACT_DISTANCE, point=e.path[-1],
-                                      terminals=("push",),
-                                      note=f"{p.id} runs into {e.player}'s screen"))
-            elif seg.kind == "guard" and seg.partner is not None:
-                mark = seg.partner
-                out.append(Constraint("dist", p.id, None, k, "during", partner=mark,
-                                      low=GUARD_NEAR, high=GUARD_FAR, terminals=("guard",),
-                                      note=f"{p.id} stays 0.5-2 m from {mark}"))
-                if (k == 0 or role.segments[k - 1].kind != "move") and \
-                        distance_to_segment(seg.start, diagram.player(mark).at, (0.0, 0.0)) \
-                        <= LINE_TOLERANCE:
-                    # The drawing wins over the default: a defender drawn off the line from
-                    # its man to the rim is denying or helping, and after a drawn move (a
-                    # trap, a switch) the coach placed it; only a defender drawn in its
-                    # man-to-man stance is kept between its man and the rim.
-                    out.append(Constraint("line", p.id, None, k, "during", partner=mark,
-                                          target="rim", tolerance=LINE_TOLERANCE,
-                                          terminals=("guard", "run", "walk"),
-                                          note=f"{p.id} stays between {mark} and the rim"))
+                out.extend(_path_constraints(p.id, k, seg))
+            kind_rule = _SEGMENT_RULES.get(seg.kind)
+            if kind_rule is not None:
+                kind_rule(diagram, roles, role, k, seg, out, synch)
         if not travels and p.team == "offense":
             out.append(Constraint("pos", p.id, None, None, "end", point=p.at,
                                   tolerance=2 * POS_TOLERANCE,
                                   note=f"{p.id} has no path: it stays near its circle"))
     return out + synch
+
+
+def _path_constraints(player: str, k: int, seg) -> list[Constraint]:
+    """A drawn path: followed, and its end reached."""
+    terms = tuple(sorted(seg.terminals))
+    return [Constraint("path", player, seg.element, k, "during", path=seg.path,
+                       tolerance=PATH_TOLERANCE, terminals=terms,
+                       note=f"{player} follows the drawn path"),
+            Constraint("pos", player, seg.element, k, "end", point=seg.path[-1],
+                       tolerance=POS_TOLERANCE, terminals=terms,
+                       note=f"{player} arrives at the end of the path")]
+
+
+def _pass_rules(diagram, roles, role, k, seg, out, synch) -> None:
+    """The passer faces the receiver, who catches one flight time after the release."""
+    player = role.player
+    e = diagram.elements[seg.element]
+    rrole = roles[e.to]
+    rk = _segment_of(rrole, seg.element, "catch")
+    catch_at = rrole.segments[rk].start
+    out.append(Constraint("dir", player, seg.element, k, "release", point=catch_at,
+                          target=e.to, tolerance=HEADING_TOLERANCE,
+                          terminals=("pass",), note=f"{player} faces {e.to} to pass"))
+    flight = math.dist(seg.start, catch_at) / PASS_SPEED
+    synch.append(Constraint(
+        "synch", player, seg.element, k, "release", partner=e.to,
+        partner_element=seg.element, partner_segment=rk, partner_event="catch",
+        offset=flight, tolerance=SYNCH_TOLERANCE, terminals=("pass",),
+        note=f"{e.to} catches {flight:.2f} s after {player} releases "
+             f"({math.dist(seg.start, catch_at):.1f} m at {PASS_SPEED:g} m/s)"))
+
+
+def _shot_rules(diagram, roles, role, k, seg, out, synch) -> None:
+    """A shooter faces the rim; a layup is taken near it."""
+    player = role.player
+    out.append(Constraint("dir", player, seg.element, k, "shot", point=(0.0, 0.0),
+                          target="rim", tolerance=HEADING_TOLERANCE,
+                          terminals=(seg.kind,), note=f"{player} faces the rim"))
+    if seg.kind == "layup":
+        out.append(Constraint("dist", player, seg.element, k, "shot", target="rim",
+                              point=(0.0, 0.0), high=court.LAYUP_DISTANCE,
+                              terminals=("layup",), note="a layup is taken near the rim"))
+
+
+def _screen_rules(diagram, roles, role, k, seg, out, synch) -> None:
+    """The screened defender pushes against the screen at contact."""
+    player = role.player
+    e = diagram.elements[seg.element]
+    dk = _segment_of(roles[e.on], seg.element, "push")
+    synch.append(Constraint(
+        "synch", player, seg.element, k, "screen", partner=e.on,
+        partner_element=seg.element, partner_segment=dk, partner_event="push",
+        offset=0.0, tolerance=SYNCH_TOLERANCE, terminals=("screen",),
+        note=f"{e.on} pushes against {player}'s screen at contact"))
+
+
+def _push_rules(diagram, roles, role, k, seg, out, synch) -> None:
+    """A defender running into a screen ends in contact with the screener."""
+    player = role.player
+    e = diagram.elements[seg.element]
+    sk = _segment_of(roles[e.player], seg.element, "screen")
+    out.append(Constraint("dist", player, seg.element, k, "push", partner=e.player,
+                          partner_element=seg.element, partner_segment=sk,
+                          partner_event="screen", high=CONTACT_DISTANCE, point=e.path[-1],
+                          terminals=("push",), note=f"{player} runs into {e.player}'s screen"))
+
+
+def _guard_rules(diagram, roles, role, k, seg, out, synch) -> None:
+    """A defender stays near its man and, drawn in the man-to-man stance, between him and
+    the rim."""
+    if seg.partner is None:
+        return
+    player, mark = role.player, seg.partner
+    out.append(Constraint("dist", player, None, k, "during", partner=mark,
+                          low=GUARD_NEAR, high=GUARD_FAR, terminals=("guard",),
+                          note=f"{player} stays 0.5-2 m from {mark}"))
+    if (k == 0 or role.segments[k - 1].kind != "move") and \
+            distance_to_segment(seg.start, diagram.player(mark).at, (0.0, 0.0)) \
+            <= LINE_TOLERANCE:
+        # The drawing wins over the default: a defender drawn off the line from its man to
+        # the rim is denying or helping, and after a drawn move (a trap, a switch) the coach
+        # placed it; only a defender drawn in its man-to-man stance is kept between its man
+        # and the rim.
+        out.append(Constraint("line", player, None, k, "during", partner=mark,
+                              target="rim", tolerance=LINE_TOLERANCE,
+                              terminals=("guard", "run", "walk"),
+                              note=f"{player} stays between {mark} and the rim"))
+
+
+# segment kind -> rule adding its constraints (to the player's, or to the synchronisations)
+_SEGMENT_RULES = {"pass": _pass_rules, "shoot": _shot_rules, "layup": _shot_rules,
+                  "screen": _screen_rules, "push": _push_rules, "guard": _guard_rules}
