@@ -344,10 +344,21 @@ def _print_rows(rows: list[dict]) -> None:
     sys.stdout.flush()
 
 
-def main(argv: list[str] | None = None) -> int:
-    # Over 80 lines on purpose: one linear script (flags, start file, settings, jobs, rows); split
-    # it and the order of those steps is no longer readable in one place.
-    argv = sys.argv if argv is None else argv
+@dataclass
+class Job:
+    """One input to render: a diagram file (``source``), a script (``script``), an existing
+    plan (``plan``, read from ``source``), or the open file's sketch (none of them);
+    ``error``: why the input cannot be read (reported in its row)."""
+
+    name: str
+    source: Path | None = None
+    plan: dict | None = None
+    script: Path | None = None
+    error: str | None = None
+
+
+def parse_args(argv: list[str]):
+    """The script's arguments, or the exit code (0 for --help, 2 for a bad command line)."""
     parser = build_parser()
     try:
         args = parser.parse_args(_script_args(argv))
@@ -361,6 +372,70 @@ def main(argv: list[str] | None = None) -> int:
         print(f"batch_render.py: error: --resolution {args.resolution!r} must look like 640x360",
               file=sys.stderr)
         return 2
+    return args
+
+
+def list_jobs(args, start: StartFile) -> list[Job]:
+    """Diagrams, then scripts, then plans; with none of them the open file's sketch."""
+    jobs = [Job(Path(d).stem, source=Path(d)) for d in args.diagram]
+    scripts = {Path(f).stem: Path(f) for f in args.script}
+    jobs += [Job(name, script=path) for name, path in scripts.items()]
+    for p in args.plan:
+        path = Path(p)
+        try:
+            jobs.append(Job(path.name.removesuffix(".json").removesuffix(".plan"), source=path,
+                            plan=json.loads(path.read_text())))
+        except (OSError, json.JSONDecodeError) as exc:
+            jobs.append(Job(path.stem, source=path, error=f"{path}: cannot read plan: {exc}"))
+    if not jobs and start.filepath is not None:
+        jobs.append(Job(start.name))
+    return jobs
+
+
+def failed_row(name: str, message: str) -> dict:
+    return {"name": name, "ok": False, "feasible": None, "frames": 0, "synth_s": 0.0,
+            "render_s": 0.0, "seconds": 0.0, "message": message}
+
+
+def run_jobs(bpy, jobs: list[Job], library, args, start: StartFile) -> list[dict]:
+    """Every job in turn; a failing one gets its row and the others still run."""
+    from motion_grammar.motion_grammar_addon import errors
+    rows = []
+    for job in jobs:
+        try:
+            if job.error is not None:
+                raise errors.MotionGrammarError(job.error)
+            if job.script is not None:
+                rows.append(run_one(bpy, job.name, None, library, args, start, script=job.script))
+            else:
+                rows.append(run_one(bpy, job.name, job.source if job.plan is None else None,
+                                    library, args, start, job.plan))
+        except errors.MotionGrammarError as exc:
+            detail = "; ".join(str(p) for p in getattr(exc, "problems", None) or []) or str(exc)
+            print(f"batch_render.py: {job.name}: {exc}", file=sys.stderr)
+            rows.append(failed_row(job.name, detail))
+        except Exception as exc:   # a bug: report it with the traceback, keep going
+            traceback.print_exc()
+            rows.append(failed_row(job.name, f"internal error: {type(exc).__name__}: {exc}"))
+    return rows
+
+
+def exit_code(rows: list[dict], args) -> int:
+    """0 when every job rendered and was feasible (or --allow-infeasible), else 1."""
+    infeasible = [r["name"] for r in rows if r["ok"] and r["feasible"] is False]
+    if infeasible and not args.allow_infeasible:
+        print(f"batch_render.py: no violation-free scene within the time limit for "
+              f"{', '.join(infeasible)} (rendered; see the violations above, raise "
+              f"--time-limit, or pass --allow-infeasible)", file=sys.stderr)
+    ok = all(r["ok"] for r in rows) and (args.allow_infeasible or not infeasible)
+    return 0 if ok else 1
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Flags, start file, settings, library, jobs, summary rows; the process's exit code."""
+    args = parse_args(sys.argv if argv is None else argv)
+    if isinstance(args, int):
+        return args
     logging.basicConfig(level=logging.DEBUG if args.verbose else logging.INFO, stream=sys.stderr,
                         format="%(levelname)s %(name)s: %(message)s")
     import bpy
@@ -389,6 +464,12 @@ def main(argv: list[str] | None = None) -> int:
     if problem:
         print(f"batch_render.py: error: {problem}", file=sys.stderr)
         return 2
+    jobs = list_jobs(args, start)
+    if not jobs:
+        print("batch_render.py: error: give --diagram PATH... (or open a .blend with a "
+              "Tactics sketch: blender -b FILE.blend --python batch_render.py -- ...)",
+              file=sys.stderr)
+        return 2
     bpy.context.preferences.filepaths.save_version = 0    # re-runs overwrite, no NAME.blend1
     Path(args.out).mkdir(parents=True, exist_ok=True)
     try:
@@ -396,54 +477,9 @@ def main(argv: list[str] | None = None) -> int:
     except errors.MotionGrammarError as exc:
         print(f"batch_render.py: {exc}", file=sys.stderr)
         return 1
-    jobs: list[tuple[str, Path | None, dict | None]] = []
-    scripts = {Path(f).stem: Path(f) for f in args.script}
-    for d in args.diagram:
-        jobs.append((Path(d).stem, Path(d), None))
-    for name, path in scripts.items():
-        jobs.append((name, path, {"__script__": True}))
-    for p in args.plan:
-        path = Path(p)
-        try:
-            jobs.append((path.name.removesuffix(".json").removesuffix(".plan"), path,
-                         json.loads(path.read_text())))
-        except (OSError, json.JSONDecodeError) as exc:
-            jobs.append((path.stem, path, {"__error__": f"{path}: cannot read plan: {exc}"}))
-    if not jobs:
-        if start.filepath is None:
-            print("batch_render.py: error: give --diagram PATH... (or open a .blend with a "
-                  "Tactics sketch: blender -b FILE.blend --python batch_render.py -- ...)",
-                  file=sys.stderr)
-            return 2
-        jobs.append((start.name, None, None))
-    rows = []
-    for name, source, plan in jobs:
-        try:
-            if plan is not None and "__error__" in plan:
-                raise errors.MotionGrammarError(plan["__error__"])
-            if plan is not None and "__script__" in plan:
-                rows.append(run_one(bpy, name, None, library, args, start, script=source))
-                continue
-            rows.append(run_one(bpy, name, source if plan is None else None, library, args,
-                                start, plan))
-        except errors.MotionGrammarError as exc:
-            detail = "; ".join(str(p) for p in getattr(exc, "problems", None) or []) or str(exc)
-            print(f"batch_render.py: {name}: {exc}", file=sys.stderr)
-            rows.append({"name": name, "ok": False, "feasible": None, "frames": 0,
-                         "synth_s": 0.0, "render_s": 0.0, "seconds": 0.0, "message": detail})
-        except Exception as exc:   # a bug: report it with the traceback, keep going
-            traceback.print_exc()
-            rows.append({"name": name, "ok": False, "feasible": None, "frames": 0,
-                         "synth_s": 0.0, "render_s": 0.0, "seconds": 0.0,
-                         "message": f"internal error: {type(exc).__name__}: {exc}"})
+    rows = run_jobs(bpy, jobs, library, args, start)
     _print_rows(rows)
-    infeasible = [r["name"] for r in rows if r["ok"] and r["feasible"] is False]
-    if infeasible and not args.allow_infeasible:
-        print(f"batch_render.py: no violation-free scene within the time limit for "
-              f"{', '.join(infeasible)} (rendered; see the violations above, raise "
-              f"--time-limit, or pass --allow-infeasible)", file=sys.stderr)
-    ok = all(r["ok"] for r in rows) and (args.allow_infeasible or not infeasible)
-    return 0 if ok else 1
+    return exit_code(rows, args)
 
 
 if __name__ == "__main__":

@@ -214,9 +214,8 @@ def top_camera_ortho_scale(d: CourtDimensions, res_x: int, res_y: int, margin: f
 
 
 def build_court(scene: bpy.types.Scene | None = None) -> bpy.types.Collection:
-    """Create (or rebuild) the ``Court`` collection in ``scene``; returns the collection."""
-    # Over 80 lines on purpose: the court's objects one after the other (floor, lines, basket,
-    # cameras, light); each is a few bpy calls, and their order is the scene's outliner order.
+    """Create (or rebuild) the ``Court`` collection in ``scene``; returns the collection.
+    Its parts in outliner order: floor, lines, basket, cameras and light."""
     scene = scene or bpy.context.scene
     d = court_dimensions()
     coll = bpy.data.collections.get(COLLECTION_NAME)
@@ -226,8 +225,23 @@ def build_court(scene: bpy.types.Scene | None = None) -> bpy.types.Collection:
         scene.collection.children.link(coll)
     _clear_collection(coll)
     mats = _court_materials()
+    _build_floor(coll, d, mats)
+    _build_lines(coll, mats)
+    _build_backboard(coll, d, mats)
+    _build_basket_support(coll, d, mats)
+    top = _build_cameras_and_sun(coll, d, scene)
+    if scene.camera is None:
+        scene.camera = top
+    if scene.world is None:
+        world = bpy.data.worlds.get("MG Court World") or bpy.data.worlds.new("MG Court World")
+        world.color = (0.05, 0.05, 0.06)
+        scene.world = world
+    log.info("court built in collection %r", coll.name)
+    return coll
 
-    # floor: run-off area, playing surface, painted key
+
+def _build_floor(coll, d: CourtDimensions, mats) -> None:
+    """Run-off area, playing surface, painted key."""
     by, hy, sx = d.baseline_y, d.halfcourt_y, d.sideline_x
     _mesh_object(coll, "Court Surround", "surround",
                  *_box(0.0, (by + hy) / 2 - 0.5, -0.03, 2 * sx + 4.0, hy - by + 5.0, 0.02), mats["surround"])
@@ -237,13 +251,17 @@ def build_court(scene: bpy.types.Scene | None = None) -> bpy.types.Collection:
     paint = np.array([[-kx, by, 0], [kx, by, 0], [kx, fty, 0], [-kx, fty, 0]], float)
     _mesh_object(coll, "Court Key Paint", "paint", paint, [(0, 1, 2, 3)], mats["paint"], PAINT_Z)
 
-    # lines
+
+def _build_lines(coll, mats) -> None:
+    """One mesh of strips per line group of ``tactics.court.line_centrelines``."""
     for part, polylines in court_spec.line_centrelines().items():
         verts, faces = _merge([_strip(p, LINE_WIDTH) for p in polylines])
         title = part.replace("_", " ").title()
         _mesh_object(coll, f"Court {title}", part, verts, faces, mats["line"], LINE_Z)
 
-    # backboard, its marks, rim, bracket, pole and arm
+
+def _build_backboard(coll, d: CourtDimensions, mats) -> None:
+    """The backboard and its painted marks (border and shooter's square)."""
     board_cy = BOARD_FACE_Y - BOARD_THICKNESS / 2
     board_cz = BOARD_BOTTOM + BOARD_HEIGHT / 2
     _mesh_object(coll, "Backboard", "backboard",
@@ -262,6 +280,9 @@ def build_court(scene: bpy.types.Scene | None = None) -> bpy.types.Collection:
         mark_parts.append((v, f))
     _mesh_object(coll, "Backboard Marks", "backboard_marks", *_merge(mark_parts), mats["board_mark"])
 
+
+def _build_basket_support(coll, d: CourtDimensions, mats) -> None:
+    """Rim, its bracket, the support pole, its base and arm."""
     major = d.rim_radius + RIM_TUBE_RADIUS
     rim_v, rim_f = _torus(major, RIM_TUBE_RADIUS)
     rim = _mesh_object(coll, "Rim", "rim", rim_v, rim_f, mats["rim"])
@@ -276,7 +297,11 @@ def build_court(scene: bpy.types.Scene | None = None) -> bpy.types.Collection:
     _mesh_object(coll, "Pole Arm", "pole_arm",
                  *_box(0.0, POLE_Y + arm_len / 2, 3.45, 0.16, arm_len, 0.16), mats["pole"])
 
-    # cameras and light
+
+def _build_cameras_and_sun(coll, d: CourtDimensions, scene):
+    """The top camera for sketching, the broadcast camera for renders and a sun; returns the
+    top camera."""
+    by, hy = d.baseline_y, d.halfcourt_y
     res_x, res_y = scene.render.resolution_x, scene.render.resolution_y
     top_data = bpy.data.cameras.new(TOP_CAMERA_NAME)
     top_data.type = 'ORTHO'
@@ -304,15 +329,7 @@ def build_court(scene: bpy.types.Scene | None = None) -> bpy.types.Collection:
     sun.rotation_euler = (math.radians(12), math.radians(6), math.radians(30))   # short shadows
     sun[PART_PROP] = "sun"
     coll.objects.link(sun)
-
-    if scene.camera is None:
-        scene.camera = top
-    if scene.world is None:
-        world = bpy.data.worlds.get("MG Court World") or bpy.data.worlds.new("MG Court World")
-        world.color = (0.05, 0.05, 0.06)
-        scene.world = world
-    log.info("court built in collection %r", coll.name)
-    return coll
+    return top
 
 
 def court_object(part: str, scene: bpy.types.Scene | None = None):
