@@ -444,6 +444,20 @@ def key_curves(bag, path: str, frames: np.ndarray, values: np.ndarray, *, group=
     return curves
 
 
+def write_channel_keys(action, slot, names: list[str], frames: np.ndarray,
+                        quats: np.ndarray, locs: np.ndarray, keyed_loc: np.ndarray) -> None:
+    """Pose-bone quaternion ``(F, J, 4)`` and, where ``keyed_loc``, location ``(F, J, 3)`` keys
+    (pose-channel space) of bones ``names`` at ``frames`` into a new layer of ``action``:
+    baked plays and retargeted rigs."""
+    bag = action.layers.new("Layer").strips.new(type='KEYFRAME').channelbag(slot, ensure=True)
+    for j, name in enumerate(names):
+        group = bag.groups.new(name)
+        base = f'pose.bones["{bpy.utils.escape_identifier(name)}"]'
+        key_curves(bag, base + ".rotation_quaternion", frames, quats[:, j], group=group)
+        if keyed_loc[j]:
+            key_curves(bag, base + ".location", frames, locs[:, j], group=group)
+
+
 def _write_curves(skeleton, specs: list[tuple[int, str, int]], co: np.ndarray, name: str, *,
                   interpolation: str, slot_name: str, signature: str):
     """The Action of curves ``specs`` with keys ``co (K, F, 2)`` (frame, value) float32."""

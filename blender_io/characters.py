@@ -264,10 +264,14 @@ def play_collection(play: str, scene=None) -> bpy.types.Collection:
     return coll
 
 
-def _tag(obj, play: str, player: str, role: str) -> None:
+def tag(obj, play: str, player: str, role: str) -> None:
+    """Mark ``obj`` as part ``role`` (rig, body, number, ball) of ``player`` in ``play``."""
     obj[PLAY_PROP] = play
     obj[PLAYER_PROP] = player
     obj[ROLE_PROP] = role
+
+
+_tag = tag   # the old name, still imported by blender_io.retarget (issue 14): remove with it
 
 
 def find_character(coll: bpy.types.Collection, player: str):
@@ -332,7 +336,7 @@ def _number_objects(rig, skeleton, coll, play: str, player: str, number: str, re
         obj.parent_bone = bone
         obj.matrix_parent_inverse = Matrix.Identity(4)
         obj.matrix_basis = Matrix((np.linalg.inv(parent) @ world).tolist())
-        _tag(obj, play, player, "number")
+        tag(obj, play, player, "number")
         made.append(obj)
     return made
 
@@ -353,7 +357,7 @@ def build_character(skeleton, player: str, team: str, play: str, *, index: int =
     rig.data.name = f"{player} rig"
     rig.data.display_type = 'STICK'
     rig.show_in_front = False
-    _tag(rig, play, player, "rig")
+    tag(rig, play, player, "rig")
     rig["mg_team"] = team
 
     verts, faces, mats, bones = body_geometry(skeleton)
@@ -376,7 +380,7 @@ def build_character(skeleton, player: str, team: str, play: str, *, index: int =
     mod = body.modifiers.new("Armature", 'ARMATURE')
     mod.object = rig
     mod.use_vertex_groups = True
-    _tag(body, play, player, "body")
+    tag(body, play, player, "body")
     if reference is not None:
         _number_objects(rig, skeleton, coll, play, player, number_of(player, index), reference)
     rig.hide_render = True   # bones never render; the body does

@@ -35,6 +35,7 @@ from bpy.props import (CollectionProperty, EnumProperty, FloatProperty, IntPrope
                        PointerProperty, StringProperty)
 
 from ..motion_grammar_addon.errors import LibraryError
+from ..motion_grammar_addon.library.build import LIBRARY_FPS
 from ..motion_grammar_addon.library.store import save_library
 from ..motion_grammar_addon.progress import Progress, ProgressFn
 from . import actions as actions_mod
@@ -91,7 +92,7 @@ class MOTIONGRAMMAR_PG_library(bpy.types.PropertyGroup):
     active_index: IntProperty(name="Clip", default=0)
     sources: CollectionProperty(type=MOTIONGRAMMAR_PG_library_source)
     skeleton_json: StringProperty()
-    fps: FloatProperty(default=30.0)
+    fps: FloatProperty(default=LIBRARY_FPS)
     units: StringProperty(default="auto")
     library_file: StringProperty(name="Library file", subtype='FILE_PATH',
                                  options={'PATH_SUPPORTS_BLEND_RELATIVE'})
@@ -547,7 +548,7 @@ def preview_clip(scene, index: int) -> bpy.types.Object:
     actions_mod.assign_action(ref, action, action.slots[0])
     first, last = (int(round(v)) for v in action.frame_range)
     scene.frame_start, scene.frame_end = first, last
-    scene.render.fps = int(round(lib_props.fps)) or 30
+    scene.render.fps = int(round(lib_props.fps)) or int(LIBRARY_FPS)
     scene.frame_set(first)
     lib_props.active_index = index
     return ref
@@ -561,7 +562,7 @@ def statistics(scene) -> dict:
     for clip in lib_props.clips:
         counts[clip.terminal] = counts.get(clip.terminal, 0) + 1
         frames += clip.length
-    fps = lib_props.fps or 30.0
+    fps = lib_props.fps or LIBRARY_FPS
     return {"clips": len(lib_props.clips), "terminals": dict(sorted(counts.items())),
             "frames": frames, "seconds": frames / fps, "sources": len(lib_props.sources),
             "source_takes": len({c.source for c in lib_props.clips}),

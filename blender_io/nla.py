@@ -235,17 +235,8 @@ def stored_plan(scene=None) -> dict | None:
 
 
 # ----------------------------------------------------------------------------- bake
-def _write_channel_keys(action, slot, names: list[str], frames: np.ndarray,
-                        quats: np.ndarray, locs: np.ndarray, keyed_loc: np.ndarray) -> None:
-    """Bulk-write pose-bone quaternion/location keys (already in pose-channel space)."""
-    bag = action.layers.new("Layer").strips.new(type='KEYFRAME').channelbag(slot, ensure=True)
-    for j, name in enumerate(names):
-        group = bag.groups.new(name)
-        base = f'pose.bones["{bpy.utils.escape_identifier(name)}"]'
-        actions_mod.key_curves(bag, base + ".rotation_quaternion", frames, quats[:, j],
-                               group=group)
-        if keyed_loc[j]:
-            actions_mod.key_curves(bag, base + ".location", frames, locs[:, j], group=group)
+# the old name, still imported by blender_io.retarget (issue 14): remove with it
+_write_channel_keys = actions_mod.write_channel_keys
 
 
 def bake_play(play: str, scene=None) -> dict[str, str]:
@@ -294,7 +285,8 @@ def bake_play(play: str, scene=None) -> dict[str, str]:
         pid = rig.get(characters.PLAYER_PROP, rig.name)
         action = bpy.data.actions.new(f"{pid} baked")
         slot = action.slots.new(id_type='OBJECT', name=pid)
-        _write_channel_keys(action, slot, names, frames.astype(np.float64), q, l, keyed)
+        actions_mod.write_channel_keys(action, slot, names, frames.astype(np.float64), q, l,
+                                       keyed)
         action["mg_baked"] = True
         action["mg_play"] = play
         ad = rig.animation_data or rig.animation_data_create()

@@ -9,6 +9,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+from ..motion_grammar_addon.library.build import LIBRARY_FPS
 from . import actions as actions_mod
 from . import armature as armature_mod
 from .characters import scene_collection
@@ -61,7 +62,7 @@ def import_take(context, path: Path, units: str = "auto"):
     for holder in (obj, action):
         holder[TAKE_SOURCE_PROP] = str(path)
         holder[TAKE_FRAME_START_PROP] = TAKE_FRAME_START
-    scene.render.fps = int(round(motion.fps)) or 30
+    scene.render.fps = int(round(motion.fps)) or int(LIBRARY_FPS)
     scene.frame_start = TAKE_FRAME_START
     scene.frame_end = TAKE_FRAME_START + motion.num_frames - 1
     return obj

@@ -10,11 +10,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..library.build import LIBRARY_FPS
 from ..motion.fk import pose_kinematics
 from ..motion.skeleton import find_joint
 
 CONTACT_HEIGHT = 0.05   # metres above the floor
-SKATE_STEP = 0.025      # metres per frame (at 30 fps)
+SKATE_STEP = 0.025      # metres per frame (at LIBRARY_FPS)
 
 
 def foot_joints(skeleton) -> list[int]:
@@ -29,26 +30,26 @@ def foot_joints(skeleton) -> list[int]:
     return out
 
 
-def skating_frames(positions: np.ndarray, skeleton, fps: float = 30.0,
+def skating_frames(positions: np.ndarray, skeleton, fps: float = LIBRARY_FPS,
                    height: float = CONTACT_HEIGHT, step: float = SKATE_STEP) -> np.ndarray:
     """Boolean (F-1,) mask: frame step t -> t+1 where a planted foot slides."""
     feet = foot_joints(skeleton)
     p = np.asarray(positions, dtype=np.float64)[:, feet]              # (F, 2, 3)
     if len(p) < 2:
         return np.zeros(0, dtype=bool)
-    limit = step * 30.0 / float(fps)                                   # same speed at any fps
+    limit = step * LIBRARY_FPS / float(fps)                            # same speed at any fps
     planted = (p[1:, :, 2] < height) & (p[:-1, :, 2] < height)
     moved = np.linalg.norm(p[1:, :, :2] - p[:-1, :, :2], axis=-1) > limit
     return np.any(planted & moved, axis=1)
 
 
-def foot_skate(positions: np.ndarray, skeleton, fps: float = 30.0) -> float:
+def foot_skate(positions: np.ndarray, skeleton, fps: float = LIBRARY_FPS) -> float:
     """Fraction of frame steps in which a foot within 5 cm of the floor moves > 2.5 cm."""
     mask = skating_frames(positions, skeleton, fps)
     return float(mask.mean()) if mask.size else 0.0
 
 
-def seam_foot_skate(positions: np.ndarray, skeleton, seams: list[int], fps: float = 30.0,
+def seam_foot_skate(positions: np.ndarray, skeleton, seams: list[int], fps: float = LIBRARY_FPS,
                     radius: int = 8) -> float:
     """Foot skate restricted to frame steps within ``radius`` frames of a clip seam."""
     mask = skating_frames(positions, skeleton, fps)
