@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import bpy
 
+from ..blender_io import sequence
 from ..operators import grammar_ops
 from ._common import SidebarPanel
 
@@ -23,7 +24,7 @@ class MOTIONGRAMMAR_PT_grammar(SidebarPanel, bpy.types.Panel):
         if obj is None or obj.type != 'ARMATURE':
             layout.label(text="Select an armature with NLA strips", icon='INFO')
             return
-        tokens = grammar_ops.action_string(obj)
+        tokens = sequence.action_string(obj)
         box = layout.box()
         box.label(text=f"{obj.name}: {len(tokens)} strip(s)", icon='NLA')
         if tokens:

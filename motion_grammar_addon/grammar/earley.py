@@ -346,6 +346,19 @@ class ParseReport:
     tree: ParseNode | None = None
     next: frozenset[str] = field(default_factory=frozenset)
 
+    @property
+    def broken(self) -> bool:
+        """The string breaks at one of its own actions (not merely ends early)."""
+        return self.fail_index is not None and self.fail_index < len(self.tokens)
+
+    @property
+    def continuations(self) -> frozenset[str]:
+        """Terminals that may be appended: none when the string breaks inside, else what may
+        follow a valid string or what an incomplete one still needs."""
+        if self.broken:
+            return frozenset()
+        return self.next if self.valid else self.expected
+
     def message(self) -> str:
         if self.valid:
             return f"valid {self.start} string of {len(self.tokens)} actions"

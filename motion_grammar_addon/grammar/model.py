@@ -21,6 +21,8 @@ T = TypeVar("T")
 ROLE_TARGETS = ("receiver", "opponent", "partner")
 BUILTIN_TARGETS = ("rim",) + ROLE_TARGETS
 RULE_KINDS = ("pos", "dir", "synch", "dist", "line")
+AUTO_ROLE = "auto"          # a character's start symbol from its team (Grammar.start_for)
+
 
 @dataclass(frozen=True)
 class SemanticRule:
@@ -150,6 +152,16 @@ class Grammar:
         choices = ", ".join(f"{r} ({s})" for r, s in self.starts.items())
         raise GrammarError(f"unknown start '{start}'", where=self.source,
                            hint=f"use one of: {choices}")
+
+    def start_for(self, role: str | None, team: str | None = None) -> str:
+        """The start symbol of a character: ``role`` (a role or symbol) when given and not
+        ``auto``, else its team's start (a rig's ``mg_team``), else the grammar's first role."""
+        role = (role or AUTO_ROLE).strip()
+        if role != AUTO_ROLE:
+            return self.start_symbol(role)
+        if isinstance(team, str) and team in self.starts:
+            return self.starts[team]
+        return next(iter(self.starts.values()))
 
     def tree_from_list(self, data: list | str) -> ParseNode:
         """Rebuild a tree from ``ParseNode.to_list()`` output (plan@1 ``parse_tree``),

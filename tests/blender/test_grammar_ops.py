@@ -35,8 +35,8 @@ def rig_with_library(engine, mg, mocap_files):
     return rig
 
 
-def _strip_names(ops, rig):
-    return [s.name for s in ops.strip_sequence(rig)]
+def _strip_names(mg, rig):
+    return [s.name for s in mg("blender_io.sequence").strip_sequence(rig)]
 
 
 def test_append_validate_and_suggest(rig_with_library, mg):
@@ -46,8 +46,8 @@ def test_append_validate_and_suggest(rig_with_library, mg):
     gp = scene.motion_grammar_grammar
     assert bpy.ops.motion_grammar.append_action(terminal="run") == {'FINISHED'}
     assert bpy.ops.motion_grammar.append_action(terminal="catch") == {'FINISHED'}
-    assert ops.action_string(rig) == ["run", "catch"]
-    strips = ops.strip_sequence(rig)
+    assert mg("blender_io.sequence").action_string(rig) == ["run", "catch"]
+    strips = mg("blender_io.sequence").strip_sequence(rig)
     assert strips[1].frame_start == strips[0].frame_end + 1
     assert all(s.action_slot is not None for s in strips)
 
@@ -66,7 +66,7 @@ def test_append_validate_and_suggest(rig_with_library, mg):
 
     assert bpy.ops.motion_grammar.append_action(terminal="dribble") == {'FINISHED'}
     assert bpy.ops.motion_grammar.append_action(terminal="dribble") == {'FINISHED'}
-    names = _strip_names(ops, rig)
+    names = _strip_names(mg, rig)
     assert names[2] != names[3]  # a second dribble uses the other dribble clip
     assert bpy.ops.motion_grammar.append_action(terminal="shoot") == {'FINISHED'}
     assert bpy.ops.motion_grammar.validate_sequence() == {'FINISHED'}
@@ -88,12 +88,12 @@ def test_validate_names_the_breaking_strip(rig_with_library, mg):
         assert bpy.ops.motion_grammar.append_action(terminal=t) == {'FINISHED'}
     assert bpy.ops.motion_grammar.validate_sequence() == {'FINISHED'}
     assert not gp.valid and gp.fail_index == 2 and "action 3 'guard'" in gp.message
-    selected = [s.select for s in ops.strip_sequence(rig)]
+    selected = [s.select for s in mg("blender_io.sequence").strip_sequence(rig)]
     assert selected == [False, False, True]
     assert bpy.ops.motion_grammar.suggest_next() == {'FINISHED'}
     assert len(gp.suggestions) == 0
     # the same strips are a valid defense string once the rig says it is a defender
-    ops.strip_sequence(rig)[1].mute = True  # catch no longer counts
+    mg("blender_io.sequence").strip_sequence(rig)[1].mute = True  # catch no longer counts
     rig["mg_team"] = "defense"
     assert bpy.ops.motion_grammar.validate_sequence() == {'FINISHED'}
     assert gp.valid and gp.message.startswith("S_D")
@@ -108,7 +108,7 @@ def test_bad_input_is_reported_and_changes_nothing(rig_with_library, mg):
         bpy.ops.motion_grammar.append_action(terminal="pass")
     with pytest.raises(RuntimeError, match="not a terminal"):
         bpy.ops.motion_grammar.append_action(terminal="dunk")
-    assert ops.action_string(rig) == []
+    assert mg("blender_io.sequence").action_string(rig) == []
     gp.grammar = "volleyball"
     with pytest.raises(RuntimeError, match="shipped grammars"):
         bpy.ops.motion_grammar.validate_sequence()
@@ -160,8 +160,8 @@ def test_appended_clips_continue_where_the_rig_stands(rig_with_shipped_library, 
 
     for terminal in ("run", "catch", "dribble", "shoot"):
         assert bpy.ops.motion_grammar.append_action(terminal=terminal) == {'FINISHED'}
-    strips = ops.strip_sequence(rig)
-    assert ops.action_string(rig) == ["run", "catch", "dribble", "shoot"]
+    strips = mg("blender_io.sequence").strip_sequence(rig)
+    assert mg("blender_io.sequence").action_string(rig) == ["run", "catch", "dribble", "shoot"]
     assert scene.motion_grammar_grammar.valid
     assert strips[0].action == scene.motion_grammar_library.clips[0].action  # first: as captured
     for prev, nxt in zip(strips, strips[1:]):

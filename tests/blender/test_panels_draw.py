@@ -131,7 +131,7 @@ def test_plan_applied(panel_classes, mg, library, plan):
     # after Validate and Suggest the panel lists the next actions with Append buttons
     grammar_ops = mg("operators.grammar_ops")
     gp = scene.motion_grammar_grammar
-    tokens = grammar_ops.action_string(rig)
+    tokens = mg("blender_io.sequence").action_string(rig)
     gp.checked_object, gp.checked_sequence = rig.name, " ".join(tokens)
     gp.message, gp.valid, gp.complete = "valid so far", True, False
     item = gp.suggestions.add()

@@ -199,3 +199,21 @@ C -> ε | c
         if tree is not None:
             check_tree(g, tree, "S", tokens)
         assert g.suggest(tokens, "x")[1] == theirs
+
+
+def test_continuations_and_start_for_a_character():
+    """What the Grammar panel offers after an armature's strips, and which start symbol a rig
+    of a team checks against (the panel's 'auto' role)."""
+    from motion_grammar_addon.grammar import load_grammar
+    g = load_grammar("basketball")
+    offense = g.start_for("auto", "offense")
+    assert offense == g.starts["offense"] and g.start_for("defense") == g.starts["defense"]
+    assert g.start_for(None, "no such team") == next(iter(g.starts.values()))
+    assert g.start_for(" S_A ", "defense") == "S_A"          # a symbol named by the user wins
+    valid = g.diagnose(["run", "catch"], offense)
+    assert valid.valid and valid.continuations == valid.next and "shoot" in valid.continuations
+    partial = g.diagnose(["run", "catch", "pass"], offense)   # a passer must move on
+    assert not partial.valid and not partial.broken
+    assert partial.continuations == partial.expected and "run" in partial.continuations
+    broken = g.diagnose(["shoot", "catch", "run"], offense)
+    assert broken.broken and broken.continuations == frozenset() and broken.expected
