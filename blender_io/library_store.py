@@ -36,7 +36,10 @@ from bpy.props import (CollectionProperty, EnumProperty, FloatProperty, IntPrope
 
 from ..motion_grammar_addon.errors import LibraryError
 from ..motion_grammar_addon.library.build import LIBRARY_FPS
+from ..motion_grammar_addon import library as library_pkg
+from ..motion_grammar_addon.library import labels, store
 from ..motion_grammar_addon.library.store import save_library
+from ..motion_grammar_addon.motion import bvh
 from ..motion_grammar_addon.progress import Progress, ProgressFn
 from . import actions as actions_mod
 from . import armature as armature_mod
@@ -186,14 +189,6 @@ def props(scene) -> MOTIONGRAMMAR_PG_library:
 
 
 # ------------------------------------------------------------------ engine side helpers
-def _engine():
-    from ..motion_grammar_addon import library as library_pkg
-    from ..motion_grammar_addon.library import labels, store
-    from ..motion_grammar_addon.motion import bvh
-
-    return library_pkg, labels, store, bvh
-
-
 @dataclass
 class ImportReport:
     """What an import did (for the operator's report and the tests)."""
@@ -217,7 +212,7 @@ class ImportReport:
         return text
 
 
-def _frame_count(path: Path, bvh) -> int:
+def _frame_count(path: Path) -> int:
     """``Frames:`` of a BVH header read from its first 256 KiB (the engine parses it fully
     later); a file without one goes through the engine's reader for a proper BVHError."""
     try:
@@ -236,7 +231,6 @@ def source_segments(sources) -> tuple[list[Path], list]:
     the library with their ball and transition annotations) and labelled spans
     (``library.labels.Segment``) of every other source: CSV rows, ``<label>_*.bvh`` files of
     a folder, single files labelled by name or by the import options (whole takes)."""
-    _lib, labels, _store, bvh = _engine()
     snu_folders: list[Path] = []
     segments: list = []
 
@@ -250,7 +244,7 @@ def source_segments(sources) -> tuple[list[Path], list]:
             label = label.lower()
         segments.append(labels.Segment(
             file=Path(_absolute(str(path))), label=label, start=0,
-            end=_frame_count(path, bvh) - 1, where=where, label_source=label_source))
+            end=_frame_count(path) - 1, where=where, label_source=label_source))
 
     for src in sources:
         path = Path(bpy.path.abspath(src.path))
@@ -284,7 +278,6 @@ def source_segments(sources) -> tuple[list[Path], list]:
 
 def build_engine_library(scene, progress: ProgressFn | None = None):
     """Build the engine ``ActionLibrary`` from every source recorded in the scene."""
-    library_pkg, _labels, _store, _bvh = _engine()
     lib_props = props(scene)
     if not len(lib_props.sources):
         raise LibraryError("the library has no sources", where=f"scene {scene.name!r}",
@@ -337,7 +330,7 @@ def ensure_reference(scene, skeleton, frames=None) -> bpy.types.Object:
     return ref
 
 
-def _check_skeleton(lib_props, skeleton, store) -> None:
+def _check_skeleton(lib_props, skeleton) -> None:
     if not lib_props.skeleton_json:
         return
     old = store.skeleton_from_json(json.loads(lib_props.skeleton_json))
@@ -375,14 +368,13 @@ def import_sources(scene, entries: list[tuple[str, str, str]], *, units: str = "
     Nothing is changed in the scene when the build fails: the new sources are recorded
     first (the build reads them from the scene) and removed again on any error.
     """
-    _lib, _labels, store, _bvh = _engine()
     lib_props = props(scene)
     previous_units = lib_props.units
     added_sources = add_sources(scene, entries)
     lib_props.units = units
     try:
         library = build_engine_library(scene, progress)
-        _check_skeleton(lib_props, library.skeleton, store)
+        _check_skeleton(lib_props, library.skeleton)
     except Exception:
         for index in sorted(added_sources, reverse=True):
             lib_props.sources.remove(index)
@@ -398,9 +390,8 @@ def import_sources(scene, entries: list[tuple[str, str, str]], *, units: str = "
 
 def store_library(scene, library, progress: ProgressFn | None = None) -> ImportReport:
     """Write the clips of an engine library that the scene does not hold yet."""
-    _lib, _labels, store, _bvh = _engine()
     lib_props = props(scene)
-    _check_skeleton(lib_props, library.skeleton, store)
+    _check_skeleton(lib_props, library.skeleton)
     lib_props.skeleton_json = json.dumps(store.skeleton_to_json(library.skeleton))
     lib_props.fps = float(library.fps)
     frames = armature_mod.rest_frames(library.skeleton)
@@ -462,7 +453,6 @@ def _clip_actions(library, todo: list[int], frames, signature: str):
 
 def load_library_file(scene, path: Path, progress: ProgressFn | None = None) -> ImportReport:
     """Put a whole ``.mglib`` (e.g. the shipped sample library) into the scene's library."""
-    library_pkg = _engine()[0]
     lib_props = props(scene)
     added = add_sources(scene, [('LIBRARY', str(path), "")])
     try:
@@ -484,7 +474,6 @@ def engine_library(scene):
 
     Raises ``LibraryError`` naming the missing file, with the fix, when it is gone.
     """
-    _lib, _labels, store, _bvh = _engine()
     lib_props = props(scene)
     if not lib_props.library_file:
         raise LibraryError("the scene has no action library", where=f"scene {scene.name!r}",
@@ -541,7 +530,6 @@ def preview_clip(scene, index: int) -> bpy.types.Object:
     if clip.action is None:
         raise LibraryError("the clip's Action is missing", where=clip.name,
                            hint="press Rebuild in the Library panel")
-    store = _engine()[2]
     skeleton = store.skeleton_from_json(json.loads(lib_props.skeleton_json))
     ref = ensure_reference(scene, skeleton)
     action = clip.action

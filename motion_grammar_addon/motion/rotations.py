@@ -20,13 +20,6 @@ def _check_order(order: str) -> tuple[int, ...]:
     return tuple(_AXIS_INDEX[c] for c in order)
 
 
-def quat_identity(shape: tuple[int, ...] = ()) -> np.ndarray:
-    """Identity quaternions of the given leading shape."""
-    q = np.zeros(tuple(shape) + (4,))
-    q[..., 0] = 1.0
-    return q
-
-
 def quat_normalize(q: np.ndarray) -> np.ndarray:
     q = np.asarray(q, dtype=np.float64)
     n = np.linalg.norm(q, axis=-1, keepdims=True)
