@@ -88,6 +88,11 @@ class MOTIONGRAMMAR_PG_library_source(bpy.types.PropertyGroup):
     label: StringProperty(description="Label of a single file (empty: from its name)")
 
 
+def clip_events(item) -> dict[str, int]:
+    """Event name -> frame from the clip's start, of a stored clip (``events_json``)."""
+    return json.loads(item.events_json or "{}")
+
+
 class MOTIONGRAMMAR_PG_library(bpy.types.PropertyGroup):
     """The library of one scene."""
 

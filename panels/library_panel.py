@@ -78,11 +78,9 @@ class MOTIONGRAMMAR_PT_library(SidebarPanel, bpy.types.Panel):
 
 def clip_details(item) -> list[str]:
     """Lines describing one stored clip (label, source range, events, partner, ball hand)."""
-    import json
-
     lines = [f"{item.terminal} ({item.label})", f"{item.source} [{item.start}, {item.end}]",
              f"{item.length} frames"]
-    events = json.loads(item.events_json or "{}")
+    events = library_store.clip_events(item)
     if events:
         lines.append("events: " + ", ".join(f"{k} @{v}" for k, v in sorted(events.items())))
     if item.partner:
