@@ -180,10 +180,19 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default=str(OUT_PNG))
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.ERROR)
-    library = load_library(default_library_path())
-    grammar = load_grammar("basketball")
     sweeps = {"players": [(p, 4) for p in PLAYER_COUNTS],
               "elements": [(6, e) for e in ELEMENT_COUNTS]}
+    results = run_sweeps(sweeps, args)
+    names, growth = print_growth(sweeps, results, args.feasible)
+    plot(sweeps, results, names, growth, args.out)
+    return 0
+
+
+def run_sweeps(sweeps: dict, args) -> dict:
+    """Per (sweep, players, elements): one timed cold chain (and, with --feasible, the seconds
+    a whole synthesize takes to a violation-free scene), printed as a row each."""
+    library = load_library(default_library_path())
+    grammar = load_grammar("basketball")
     results = {}
     for sweep, configs in sweeps.items():
         print(f"\n== sweep over {sweep}")
@@ -208,6 +217,12 @@ def main(argv=None) -> int:
                   + " ".join(f"{r['parts'].get(p, 0.0):>10.3f}" for p in header)
                   + (f"  {r['to_feasible']:.2f} ({r['rounds']})" if args.feasible else ""),
                   flush=True)
+    return results
+
+
+def print_growth(sweeps: dict, results: dict, feasible: bool) -> tuple[list[str], dict]:
+    """The log-log growth exponent of every part per sweep, and the fastest-growing part that
+    matters; returns (part names, growth per sweep)."""
     print("\n== growth: exponent of ms per iteration (log-log slope)")
     names = sorted({p for r in results.values() for p in r["parts"]})
     growth = {}
@@ -218,7 +233,7 @@ def main(argv=None) -> int:
         growth[sweep]["total"] = slope(xs, [r["ms_per_iter"] for r in rows])
         full = slope(xs, [r["full_eval"] for r in rows])
         feas = (slope(xs, [r["to_feasible"] for r in rows if math.isfinite(r["to_feasible"])])
-                if args.feasible and all(math.isfinite(r["to_feasible"]) for r in rows)
+                if feasible and all(math.isfinite(r["to_feasible"]) for r in rows)
                 else float("nan"))
         big = {p: rows[-1]["parts"].get(p, 0.0) for p in names}
         # the fastest-growing part that matters (at least 5 % of the largest set's iteration)
@@ -231,13 +246,18 @@ def main(argv=None) -> int:
         print(f"{'':>8}  fastest-growing part: {fastest} (x^{growth[sweep][fastest]:.2f}, "
               f"{big[fastest]:.2f} of {rows[-1]['ms_per_iter']:.2f} ms per iteration at the "
               f"largest set)")
+    return names, growth
+
+
+def plot(sweeps: dict, results: dict, names: list[str], growth: dict, out: str) -> None:
+    """Cost per iteration by part against the sweep's size, log scale (PNG at ``out``)."""
     try:
         import matplotlib
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
     except ImportError:
         print("matplotlib missing: no plot")
-        return 0
+        return
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
     for ax, (sweep, configs) in zip(axes, sweeps.items()):
         xs = [c[0] if sweep == "players" else c[1] for c in configs]
@@ -254,9 +274,8 @@ def main(argv=None) -> int:
         ax.legend(fontsize=7, ncol=2)
     fig.suptitle("Synthesis cost per iteration by part (one cold chain, in-process)")
     fig.tight_layout()
-    fig.savefig(args.out, dpi=110)
-    print(f"plot: {args.out}")
-    return 0
+    fig.savefig(out, dpi=110)
+    print(f"plot: {out}")
 
 
 if __name__ == "__main__":
