@@ -368,8 +368,8 @@ def make_player(template, player: str, team: str, play: str, coll, convention: s
             if mod.type == 'ARMATURE':
                 mod.object = obj
         coll.objects.link(c)
-        characters._tag(c, play, player, "body")
-    characters._tag(obj, play, player, "rig")
+        characters.tag(c, play, player, "body")
+    characters.tag(obj, play, player, "rig")
     obj["mg_team"] = team
     obj[SOURCE_PROP] = template.name
     obj[RIGIFY_FK_PROP] = bool(rigify_fk)
@@ -408,7 +408,8 @@ def channels_of(result) -> Channels:
 def write_player_action(obj, play: str, player: str, channels: Channels, frame_start: int, *,
                         nla: bool = False):
     """One action ``<play>|<player>`` with the channels' keys, active (or as one strip)."""
-    from .nla import TRACK_PREFIX, _write_channel_keys, clear_tracks
+    from .actions import write_channel_keys
+    from .nla import TRACK_PREFIX, clear_tracks
     clear_tracks(obj, player)
     name = f"{play}|{player}"
     old = bpy.data.actions.get(name)
@@ -419,8 +420,8 @@ def write_player_action(obj, play: str, player: str, channels: Channels, frame_s
     action["mg_player"] = player
     slot = action.slots.new(id_type='OBJECT', name=player)
     frames = frame_start + np.arange(channels.quaternions.shape[0], dtype=np.float64)
-    _write_channel_keys(action, slot, channels.names, frames, channels.quaternions,
-                        channels.locations, channels.moving)
+    write_channel_keys(action, slot, channels.names, frames, channels.quaternions,
+                       channels.locations, channels.moving)
     ad = obj.animation_data or obj.animation_data_create()
     bpy.context.view_layer.update()
     if nla:
