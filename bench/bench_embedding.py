@@ -3,6 +3,7 @@
     .venv/bin/python bench/bench_embedding.py cv [--folds 4] [--ae-epochs 5] [--stride 2]
     .venv/bin/python bench/bench_embedding.py ship [--save PATH]
     .venv/bin/python bench/bench_embedding.py speed [--model PATH]
+    .venv/bin/python bench/bench_embedding.py timing       # both speed goals in one run
 
 ``cv`` holds out every labelled capture session once (whole sessions; autoencoder and heads
 trained without them) and prints mean and spread over folds of frame accuracy, boundary F1
@@ -44,9 +45,13 @@ LABELS = {"thesis_ae": "thesis heads, AE features", "thesis_pca": "thesis heads,
           "velocity": "velocity-minimum segmenter", "temporal_grammar":
           "temporal head + grammar decoding", "temporal_no_grammar": "  - grammar (spans "
           "labelled alone)", "temporal_frame_viterbi": "  frame-level grammar Viterbi",
+          "temporal_ensemble": "  averaged with the thesis classifier",
           "temporal_no_root": "  - root motion input", "temporal_no_augment":
           "  - mirroring and speed changes", "temporal_no_balance": "  - class balancing",
           "temporal_pca": "  temporal head on PCA features"}
+
+
+SHIPPED_HEAD = ""          # the head settings of the shipped model (docs/embedding.md)
 
 
 def _print(report: Progress) -> None:
@@ -88,12 +93,27 @@ def table(summary: dict) -> str:
     return "\n".join(lines)
 
 
+def head_options(text: str, **base) -> HeadConfig:
+    """``HeadConfig`` from ``key=value,...`` (e.g. ``label_smoothing=0.1,self_training=1``)."""
+    import dataclasses
+    fields = {f.name: f for f in dataclasses.fields(HeadConfig)}
+    for item in filter(None, text.split(",")):
+        key, _, value = item.partition("=")
+        if key not in fields:
+            raise SystemExit(f"unknown head option {key!r}; choose from {sorted(fields)}")
+        default = getattr(HeadConfig(), key)
+        base[key] = (tuple(int(v) for v in value.split("/")) if isinstance(default, tuple)
+                     else value.lower() in ("1", "true", "yes") if isinstance(default, bool)
+                     else type(default)(value))
+    return HeadConfig(**base)
+
+
 def run_cv(args) -> int:
     takes, terminals = load_corpus(SOURCES)
     cfg = CVConfig(folds=args.folds,
                    ae=TrainConfig(epochs=args.ae_epochs, frame_stride=args.stride,
                                   seed=args.seed),
-                   head=HeadConfig(epochs=args.head_epochs, seed=args.seed),
+                   head=head_options(args.head, epochs=args.head_epochs, seed=args.seed),
                    methods=tuple(args.methods.split(",")) if args.methods else DEFAULT_METHODS,
                    progress=_print, cache=args.out / "fold_autoencoders")
     t0 = time.perf_counter()
@@ -101,7 +121,7 @@ def run_cv(args) -> int:
     summary["seconds"] = round(time.perf_counter() - t0, 1)
     summary["config"] = {"folds": args.folds, "ae_epochs": args.ae_epochs,
                          "stride": args.stride, "head_epochs": args.head_epochs,
-                         "seed": args.seed, "load": os.getloadavg()}
+                         "seed": args.seed, "head": args.head, "load": os.getloadavg()}
     print(f"folds (held-out sessions): {summary['folds']}")
     print(table(summary))
     print("\nreconstruction MSE on held-out sessions (mean ± spread over folds)")
@@ -131,9 +151,9 @@ def run_ship(args) -> int:
     t0, c0 = time.perf_counter(), time.process_time()
     from motion_grammar_addon.embedding.bundle import load_model
     reuse = load_model(args.reuse_ae) if args.reuse_ae else None
-    model = train_model(train, terminals, cfg, HeadConfig(epochs=args.head_epochs,
-                                                          seed=args.seed,
-                                                          balance=not args.no_balance),
+    model = train_model(train, terminals, cfg, head_options(args.head, epochs=args.head_epochs,
+                                                            seed=args.seed,
+                                                            balance=not args.no_balance),
                         root_inputs=not args.no_root, autoencoder=reuse)
     seconds, cpu = time.perf_counter() - t0, time.process_time() - c0
     model.info["cpu_seconds"] = round(cpu, 1)
@@ -145,7 +165,23 @@ def run_ship(args) -> int:
     return 0
 
 
-def run_speed(args) -> int:
+def run_timing(args) -> int:
+    """Both speed goals in one run: training the shipped model (``ship``'s settings, written
+    to a scratch file) against the 10-minute goal, then discovering clips with it in a
+    3,000-frame take against the 2-second goal."""
+    args.save = args.out / "timing_model.mgemb"
+    args.reuse_ae = None
+    t0 = time.perf_counter()
+    run_ship(args)
+    train_s = time.perf_counter() - t0
+    args.model = args.save
+    discovery_s = run_speed(args, report=False)
+    print(f"TRAINING the shipped model: {train_s:.0f} s wall (goal 600 s); DISCOVERY in a "
+          f"3,000-frame take: {discovery_s:.2f} s (goal 2 s); load {os.getloadavg()[0]:.1f}")
+    return 0
+
+
+def run_speed(args, report: bool = True):
     """Discovering clips in a 3,000-frame take against reading it (same process)."""
     from motion_grammar_addon.embedding.bundle import load_model
     from motion_grammar_addon.embedding.discover import discover_take
@@ -173,7 +209,20 @@ def run_speed(args) -> int:
     print(f"3,000-frame take: discovery {best:.3f} s (numpy, best of 3; goal 2 s), reading the "
           f"BVH {read:.3f} s, ratio discovery/read {best / read:.2f}; {len(clips)} clips; "
           f"load {os.getloadavg()[0]:.1f}")
-    return 0
+    return 0 if report else best
+
+
+def _ship_settings(parser: argparse.ArgumentParser) -> None:
+    """The shipped model's training settings (``ship`` and ``timing``)."""
+    parser.add_argument("--hold-out", default="s_003")
+    parser.add_argument("--ae-epochs", type=int, default=8)
+    parser.add_argument("--stride", type=int, default=2)
+    parser.add_argument("--head-epochs", type=int, default=25)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--no-root", action="store_true")
+    parser.add_argument("--head", default=SHIPPED_HEAD,
+                        help="temporal head settings, as for cv")
+    parser.add_argument("--no-balance", action="store_true")
 
 
 def main() -> int:
@@ -187,25 +236,25 @@ def main() -> int:
     cv.add_argument("--head-epochs", type=int, default=25)
     cv.add_argument("--seed", type=int, default=0)
     cv.add_argument("--methods", default="")
+    cv.add_argument("--head", default="", help="temporal head settings key=value,... "
+                    "(HeadConfig fields; tuples with /, e.g. dilations=1/2/4/8)")
     cv.add_argument("--out", type=Path, default=REPO / "bench" / "out")
     cv.set_defaults(run=run_cv)
     ship = sub.add_parser("ship")
     ship.add_argument("--save", type=Path, default=REPO / "motion_grammar_addon" / "data" /
                       "embedding" / "snu_basketball.mgemb")
-    ship.add_argument("--hold-out", default="s_003")
-    ship.add_argument("--ae-epochs", type=int, default=8)
-    ship.add_argument("--stride", type=int, default=2)
-    ship.add_argument("--head-epochs", type=int, default=25)
-    ship.add_argument("--seed", type=int, default=0)
     ship.add_argument("--reuse-ae", type=Path, help="take the autoencoder of this model "
                       "(trained by an earlier ship run on the same takes)")
-    ship.add_argument("--no-root", action="store_true")
-    ship.add_argument("--no-balance", action="store_true")
+    _ship_settings(ship)
     ship.set_defaults(run=run_ship)
     speed = sub.add_parser("speed")
     speed.add_argument("--model", type=Path, default=None)
     speed.add_argument("--out", type=Path, default=REPO / "bench" / "out")
     speed.set_defaults(run=run_speed)
+    timing = sub.add_parser("timing", help="train the shipped model and time discovery with it")
+    _ship_settings(timing)
+    timing.add_argument("--out", type=Path, default=REPO / "bench" / "out")
+    timing.set_defaults(run=run_timing)
     args = ap.parse_args()
     return args.run(args)
 

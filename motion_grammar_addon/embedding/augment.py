@@ -27,11 +27,20 @@ def _twin(name: str) -> str:
     return name
 
 
-def mirror_map(skeleton: Skeleton) -> tuple[np.ndarray, int] | None:
-    """(twin index of each joint, lateral axis) or None when the rig is not symmetric."""
+def twin_joints(skeleton: Skeleton) -> np.ndarray | None:
+    """Index of every joint's left/right twin by name (itself on the midline), or None when
+    a side has no twin or the names carry no sides."""
     index = {n: j for j, n in enumerate(skeleton.names)}
     perm = np.array([index.get(_twin(n), -1) for n in skeleton.names])
     if np.any(perm < 0) or np.all(perm == np.arange(len(perm))):
+        return None
+    return perm
+
+
+def mirror_map(skeleton: Skeleton) -> tuple[np.ndarray, int] | None:
+    """(twin index of each joint, lateral axis) or None when the rig is not symmetric."""
+    perm = twin_joints(skeleton)
+    if perm is None:
         return None
     offsets = np.asarray(skeleton.offsets[1:], dtype=float)
     scale = max(float(np.linalg.norm(offsets, axis=1).mean()), 1e-9)

@@ -25,7 +25,7 @@ from ..motion import Motion, Skeleton
 from . import numpy_nets as nn
 from .decode import grammar_label_spans, viterbi_segments
 from .discover import ProposedClip, boundary_spans, clips_from_segments
-from .frames import pose_features, root_features, skeleton_signature
+from .frames import ROOT_FEATURES, pose_features, root_features, skeleton_signature
 
 log = logging.getLogger(__name__)
 FORMAT = "motion-grammar/embedding@2"
@@ -63,6 +63,16 @@ class EmbeddingModel:
     def code_size(self) -> int:
         return self.sizes[-1]
 
+    @property
+    def root_size(self) -> int:
+        """Root-motion values the head reads per frame: 0 without, 5 for models trained
+        before the hand features, else ``frames.ROOT_FEATURES``."""
+        if not self.root_inputs:
+            return 0
+        if "head.inp.weight" not in self.arrays:
+            return ROOT_FEATURES
+        return int(self.arrays["head.inp.weight"].shape[1]) - sum(self.sizes[1:])
+
     def check_skeleton(self, skeleton: Skeleton, where: str = "") -> None:
         if skeleton_signature(skeleton) != self.skeleton_signature:
             raise LibraryError(
@@ -98,7 +108,7 @@ class EmbeddingModel:
             return feats
         if root is None:
             raise ValueError("this model's head reads root motion: pass root_features")
-        return np.concatenate([feats, root.astype(np.float32)], axis=1)
+        return np.concatenate([feats, root[:, :self.root_size].astype(np.float32)], axis=1)
 
     def predict_features(self, feats: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         logits = nn.temporal_head(self.arrays, feats, self.dilations)

@@ -23,18 +23,18 @@ from ..progress import Progress, ProgressFn
 from .bundle import EmbeddingModel
 from .corpus import Take, session_of
 from .discover import velocity_boundaries
-from .evaluate import (HeadScores, choose_boundary_smooth, decoded_proposal,
+from .evaluate import (SCORES, HeadScores, choose_boundary_smooth, decoded_proposal,
                        reconstruction_table, score_heads, score_proposals)
 from .frames import WINDOW, stack_windows
-from .model import (HeadConfig, Sequence, TrainConfig, head_config, state_arrays,
-                    train_heads, train_temporal_head)
+from .model import (HeadConfig, Sequence, TrainConfig, head_config, train_heads,
+                    train_temporal_head)
 from .pca import PCA
 from .torch_support import import_torch
-from .train import (min_clip_frames, take_sequences, train_autoencoder_model,
+from .train import (fit_head, with_head, min_clip_frames, train_autoencoder_model,
                     validation_groups)
 
 log = logging.getLogger(__name__)
-METRICS = ("frame_accuracy", "boundary_f1", "clip_precision", "clip_recall")
+METRICS = SCORES
 ALL_METHODS = ("thesis_ae", "thesis_pca", "velocity", "temporal_grammar", "temporal_no_grammar",
                "temporal_frame_viterbi", "temporal_no_root", "temporal_no_augment",
                "temporal_no_balance", "temporal_pca")
@@ -67,13 +67,6 @@ class CVConfig:
     grammar: str = "basketball"
     progress: ProgressFn | None = None
     cache: Path | None = None       # fold autoencoders saved here, reused by identical runs
-
-
-def _with_head(base: EmbeddingModel, head, dilations) -> EmbeddingModel:
-    """The fold's autoencoder model with a trained temporal head."""
-    arrays = {k: v for k, v in base.arrays.items() if k.startswith("ae.")}
-    arrays.update(state_arrays(head, "head"))
-    return replace(base, arrays=arrays, dilations=list(dilations))
 
 
 def _thesis_heads(x_train: list[np.ndarray], train: list[Take], classes: int,
@@ -124,6 +117,7 @@ class _Fold:
                      and (t.labels >= 0).any()]
         self.train = [t for t in takes if session_of(t) not in held_sessions]
         self.labelled = [t for t in self.train if (t.labels >= 0).any()]
+        self.seen = {int(k) for t in self.labelled for k in np.unique(t.labels[t.labels >= 0])}
         self.timings: dict[str, float] = {}
         t0 = time.perf_counter()
         self.base = _fold_autoencoder(self.train, terminals, held_sessions, cfg)
@@ -135,9 +129,9 @@ class _Fold:
         x_std = self.base.standardise(np.concatenate([t.features for t in self.train]))
         self.pca = PCA.fit(x_std, min(next(iter(self.feats.values())).shape[1],
                                       x_std.shape[1]))
-        val_groups = validation_groups(self.labelled)
-        self.fit = [t for t in self.labelled if session_of(t) not in val_groups]
-        self.val = [t for t in self.labelled if session_of(t) in val_groups]
+        val_groups = validation_groups(self.labelled, seed=cfg.ae.seed)
+        self.fit = [t for t in self.labelled if t.group not in val_groups]
+        self.val = [t for t in self.labelled if t.group in val_groups]
 
     def pca_feats(self, t: Take) -> np.ndarray:
         return self.pca.transform(self.base.standardise(t.features)).astype(np.float32)
@@ -155,19 +149,20 @@ class _Fold:
 
             def ae_heads(t: Take):
                 return predict(stack_windows(self.feats[t.name], WINDOW))
-            rows["thesis_ae"] = score_heads(self.held, ae_heads, self.terminals)
+            self.thesis_predict = ae_heads
+            rows["thesis_ae"] = score_heads(self.held, ae_heads, self.terminals, seen=self.seen)
             if "velocity" in methods:
                 def velocity(t: Take, _seg):
                     return velocity_boundaries(forward_kinematics(t.motion))
                 rows["velocity"] = score_heads(self.held, ae_heads, self.terminals,
-                                               boundaries_of=velocity)
+                                               boundaries_of=velocity, seen=self.seen)
         if "thesis_pca" in methods:
             predict_pca = _thesis_heads([stack_windows(self.pca_feats(t), WINDOW)
                                          for t in self.labelled], self.labelled, k,
                                         self.cfg.ae)
             rows["thesis_pca"] = score_heads(
                 self.held, lambda t: predict_pca(stack_windows(self.pca_feats(t), WINDOW)),
-                self.terminals)
+                self.terminals, seen=self.seen)
         return rows
 
     def temporal(self, name: str, augment: bool = True, balance: bool = True,
@@ -175,33 +170,37 @@ class _Fold:
         """A temporal head trained on this fold: (model, its input per take, info)."""
         hcfg = replace(self.cfg.head, balance=balance, progress=None)
         model = replace(self.base, root_inputs=root)
+        t0 = time.perf_counter()
         if pca_input:
             def feat_of(t: Take) -> np.ndarray:
                 return np.concatenate([self.pca_feats(t), t.root], axis=1)
             versions = [[Sequence(feat_of(t), t.labels, t.clips)] for t in self.fit]
+            refit = [[Sequence(feat_of(t), t.labels, t.clips)] for t in self.val]
+            val_seqs = [Sequence(feat_of(t), t.labels, t.clips) for t in self.val]
+            head, info = train_temporal_head(versions, val_seqs, len(self.terminals), hcfg,
+                                             refit=refit)
+            trained = with_head(model, head, hcfg.dilations)
         else:
             def feat_of(t: Take) -> np.ndarray:
                 return model.head_input(t.features, t.root)
-            versions = [take_sequences(model, t, self.terminals, augment) for t in self.fit]
-        val_seqs = [Sequence(feat_of(t), t.labels, t.clips) for t in self.val]
-        t0 = time.perf_counter()
-        head, info = train_temporal_head(versions, val_seqs, len(self.terminals), hcfg)
+            trained, info = fit_head(model, self.fit, self.val, self.terminals, hcfg, augment,
+                                     unlabelled=self.train if hcfg.self_training else ())
         self.timings[name] = time.perf_counter() - t0
         log.info("fold %s: %s trained in %.0f s (%s)", self.sessions, name,
                  self.timings[name], info)
-        trained = _with_head(model, head, hcfg.dilations)
-        if not pca_input:
-            trained.boundary_smooth = choose_boundary_smooth(trained, self.val)
-            info["boundary_smooth"] = trained.boundary_smooth
         return trained, feat_of, info
 
     def score(self, model: EmbeddingModel, feat_of, grammar: bool = True,
-              frames: bool = False) -> HeadScores:
+              frames: bool = False, ensemble: bool = False) -> HeadScores:
+        """``ensemble``: the temporal head's terminal probabilities averaged with the thesis
+        classification head's (boundaries from the temporal head)."""
         def propose(t: Take):
             boundary, probs = model.predict_features(feat_of(t))
+            if ensemble:
+                probs = 0.5 * (probs + self.thesis_predict(t)[1])
             clips = model.decode(boundary, probs, grammar=grammar, frames=frames)
             return decoded_proposal(clips, len(t.labels), self.terminals)
-        return score_proposals(self.held, propose, self.terminals)
+        return score_proposals(self.held, propose, self.terminals, seen=self.seen)
 
 
 TEMPORAL_ABLATIONS = (("temporal_no_root", {"root": False}),
@@ -225,6 +224,8 @@ def run_fold(takes: list[Take], terminals: list[str], held_sessions: list[str],
         scores["temporal_grammar"] = fold.score(model, feat_of)
         scores["temporal_no_grammar"] = fold.score(model, feat_of, grammar=False)
         scores["temporal_frame_viterbi"] = fold.score(model, feat_of, frames=True)
+        if "thesis_ae" in methods:
+            scores["temporal_ensemble"] = fold.score(model, feat_of, ensemble=True)
     for name, kwargs in TEMPORAL_ABLATIONS:
         if name in methods:
             model, feat_of, _ = fold.temporal(name, **kwargs)
@@ -259,6 +260,7 @@ def cross_validate(takes: list[Take], terminals: list[str], cfg: CVConfig) -> di
         row["per_terminal_recall"] = {terminals[i]: round(float(confusion[i, i] / rows[i]), 4)
                                       for i in range(len(terminals)) if rows[i] > 0}
         row["confusion"] = confusion.tolist()
+        row["per_fold_recall"] = [s.per_terminal_recall for s in per]
         summary["methods"][name] = row
     for key in results[0]["reconstruction_mse"]:
         values = [r["reconstruction_mse"][key] for r in results]

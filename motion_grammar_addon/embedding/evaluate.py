@@ -82,18 +82,42 @@ class Proposal:
     boundaries: list[int]
 
 
+SCORES = ("frame_accuracy", "boundary_f1", "clip_precision", "clip_recall",
+          "accuracy_seen", "accuracy_tolerant")
+TOLERANCE = 5
+
+
 @dataclass
 class HeadScores:
+    """Scores over the labelled stretches of held-out takes. ``accuracy_seen`` counts only
+    frames whose terminal has training frames (what no method can label is left out);
+    ``accuracy_tolerant`` also counts a frame right when its predicted terminal labels a
+    frame within ``TOLERANCE`` frames of it (boundary placement is ambiguous by a few
+    frames in the labels)."""
+
     frame_accuracy: float
     boundary_f1: float
     clip_precision: float
     clip_recall: float
     per_terminal_recall: dict = field(default_factory=dict)
     confusion: np.ndarray | None = None
+    accuracy_seen: float = float("nan")
+    accuracy_tolerant: float = float("nan")
 
     def row(self) -> dict[str, float]:
-        return {k: round(getattr(self, k), 4) for k in
-                ("frame_accuracy", "boundary_f1", "clip_precision", "clip_recall")}
+        return {k: round(getattr(self, k), 4) for k in SCORES}
+
+
+def tolerant_hits(labels: np.ndarray, pred: np.ndarray, tolerance: int = TOLERANCE,
+                  ) -> np.ndarray:
+    """(F,) bool over all frames: the prediction equals the label of some labelled frame
+    within ``tolerance`` frames (false on unlabelled frames)."""
+    n = len(labels)
+    hit = np.zeros(n, dtype=bool)
+    for d in range(-tolerance, tolerance + 1):
+        idx = np.clip(np.arange(n) + d, 0, n - 1)
+        hit |= (labels[idx] >= 0) & (labels[idx] == pred)
+    return hit & (labels >= 0)
 
 
 def _f1(matched: int, n_true: int, n_pred: int) -> float:
@@ -122,15 +146,19 @@ def decoded_proposal(clips: list, n: int, terminals: list[str]) -> Proposal:
 
 
 def score_proposals(held: list[Take], propose: Callable[[Take], Proposal],
-                    terminals: list[str], tolerance: int = 5) -> HeadScores:
-    """Frame accuracy, boundary F1, clip P/R over the labelled stretches of ``held``."""
+                    terminals: list[str], tolerance: int = TOLERANCE,
+                    seen: set[int] | None = None) -> HeadScores:
+    """Frame accuracy, boundary F1, clip P/R over the labelled stretches of ``held``;
+    ``seen``: the terminals with training frames (for ``accuracy_seen``)."""
     k = len(terminals)
     confusion = np.zeros((k, k), dtype=np.int64)
     b_match = b_true = b_pred = 0
     c_good = c_prop = c_found = c_lab = 0
+    tolerant = 0
     for take in held:
         prop = propose(take)
         mask = take.labels >= 0
+        tolerant += int(tolerant_hits(take.labels, prop.frame_labels, tolerance).sum())
         pred = prop.frame_labels[mask]
         ok = pred >= 0
         np.add.at(confusion, (take.labels[mask][ok], pred[ok]), 1)
@@ -149,20 +177,24 @@ def score_proposals(held: list[Take], propose: Callable[[Take], Proposal],
     rows = confusion.sum(axis=1)
     recall = {terminals[i]: round(float(confusion[i, i] / rows[i]), 4)
               for i in range(k) if rows[i] > 0}
+    seen_rows = sorted(seen) if seen is not None else list(range(k))
+    seen_total = max(int(rows[seen_rows].sum()), 1)
     return HeadScores(float(np.trace(confusion)) / total, _f1(b_match, b_true, b_pred),
-                      c_good / max(c_prop, 1), c_found / max(c_lab, 1), recall, confusion)
+                      c_good / max(c_prop, 1), c_found / max(c_lab, 1), recall, confusion,
+                      float(np.trace(confusion[np.ix_(seen_rows, seen_rows)])) / seen_total,
+                      tolerant / total)
 
 
 def score_heads(held: list[Take], predict: Callable[[Take], tuple[np.ndarray, np.ndarray]],
-                terminals: list[str], tolerance: int = 5,
+                terminals: list[str], tolerance: int = TOLERANCE,
                 boundaries_of: Callable[[Take, np.ndarray], np.ndarray] | None = None,
-                ) -> HeadScores:
+                seen: set[int] | None = None) -> HeadScores:
     """The thesis heads scored with their own segmenter (or ``boundaries_of``)."""
     def propose(take: Take) -> Proposal:
         seg, probs = predict(take)
         bounds = boundaries_of(take, seg) if boundaries_of else None
         return thesis_proposal(seg, probs, terminals, bounds)
-    return score_proposals(held, propose, terminals, tolerance)
+    return score_proposals(held, propose, terminals, tolerance, seen)
 
 
 def evaluate_model(model: EmbeddingModel, held: list[Take]) -> dict:

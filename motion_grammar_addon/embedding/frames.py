@@ -37,29 +37,36 @@ def skeleton_signature(skeleton: Skeleton) -> str:
     return hashlib.sha1(text.encode()).hexdigest()[:16]
 
 
-ROOT_FEATURES = 5           # forward, lateral, vertical speed, turn rate, pelvis height
+ROOT_FEATURES = 9           # root motion (5), then the hands (4)
+BODY_FEATURES = 5           # forward, lateral, vertical speed, turn rate, pelvis height
 ROOT_MIRRORED = (1, 3)      # columns whose sign a left/right mirror flips
-ROOT_VELOCITIES = (0, 1, 2, 3)
+ROOT_SWAPPED = ((5, 6), (7, 8))   # left/right hand columns a mirror swaps
+ROOT_VELOCITIES = (0, 1, 2, 3, 7, 8)
 ROOT_CLIP = 10.0
+HAND_WINDOW = 15            # frames (0.5 s) over which the hands' vertical speed varies
 
 
 def root_features(motion: Motion) -> np.ndarray:
-    """(F, 5) float32 root motion in the body's own frame: forward, lateral and vertical
+    """(F, 9) float32 root motion in the body's own frame: forward, lateral and vertical
     pelvis speed (leg lengths per second), turn rate (rad/s) and pelvis height (leg
-    lengths). Pose features hold no root motion, yet walk, run, idle and guard differ mostly
+    lengths); then each hand's height above the pelvis (left, right; leg lengths) and the
+    standard deviation of its vertical speed over ``HAND_WINDOW`` frames (left, right; leg
+    lengths per second): dribbling pumps one hand up and down at any running speed, which
+    tells a fast dribble from a run in every capture session (docs/embedding.md). Pose features hold no root motion, yet walk, run, idle and guard differ mostly
     by it. The lateral axis runs between the hips (the first child of the root that has a
-    left/right twin); Y is up (BVH)."""
+    left/right twin by name; the rest offsets need not be symmetric, as in the retargeted
+    CMU takes); Y is up (BVH)."""
     from ..motion.fk import forward_kinematics
-    from .augment import mirror_map
+    from .augment import twin_joints
     f = motion.num_frames
     out = np.zeros((f, ROOT_FEATURES), dtype=np.float32)
-    mirror = mirror_map(motion.skeleton)
+    twins = twin_joints(motion.skeleton)
     parents = motion.skeleton.parents
     hips = [j for j in range(1, motion.skeleton.num_joints)
-            if parents[j] == 0 and mirror is not None and mirror[0][j] != j]
+            if parents[j] == 0 and twins is not None and twins[j] != j]
     if f < 2 or not hips:
         return out
-    left, right = hips[0], int(mirror[0][hips[0]])
+    left, right = hips[0], int(twins[hips[0]])
     world = forward_kinematics(motion)
     chain, j = [], left
     while True:
@@ -80,4 +87,21 @@ def root_features(motion: Motion) -> np.ndarray:
     dot = (lateral[:-1] * lateral[1:]).sum(axis=1)
     out[1:, 3] = np.arctan2(cross, dot) * motion.fps
     out[:, 4] = world[:, 0, 1] / leg
+    hands = _hands(motion.skeleton, twins)
+    if hands is not None:
+        y = world[:, list(hands), 1]
+        out[:, 5:7] = (y - world[:, :1, 1]) / leg
+        vy = np.diff(y, axis=0, prepend=y[:1]) * motion.fps / leg
+        half = HAND_WINDOW // 2
+        pad = np.pad(vy, ((half, half), (0, 0)), mode="edge")
+        out[:, 7:9] = np.lib.stride_tricks.sliding_window_view(
+            pad, HAND_WINDOW, axis=0)[:f].std(axis=-1)
     return np.clip(out, -ROOT_CLIP, ROOT_CLIP)     # capture glitches (a jumping root)
+
+
+def _hands(skeleton: Skeleton, twins: np.ndarray) -> tuple[int, int] | None:
+    """(left, right) hand joints: the joints named ``*hand`` (no fingers) with a twin."""
+    for j, name in enumerate(skeleton.names):
+        if name.lower().endswith("hand") and twins[j] != j and "left" in name.lower():
+            return j, int(twins[j])
+    return None

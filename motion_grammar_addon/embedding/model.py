@@ -209,7 +209,14 @@ class HeadConfig:
     weight_decay: float = 1e-4
     epochs: int = 25
     steps: int = 30                # batches per epoch
-    patience: int = 4              # early stopping on the validation takes
+    patience: int = 5              # early stopping on the validation takes
+    min_epochs: int = 6            # ... not before this many epochs
+    label_smoothing: float = 0.0
+    recurrent: bool = False        # a bidirectional GRU over the whole take after the convs
+    self_training: int = 0         # rounds of pseudo-labelling the unlabelled frames
+    pseudo_confidence: float = 0.8
+    pseudo_share: float = 0.3
+    balance_power: float = 0.5     # class weight 1 / frequency ** power
     chunk: int = 128               # frames per training crop (about 4 s)
     batch: int = 16
     balance: bool = True           # class weights (1 / sqrt frequency)
@@ -227,6 +234,7 @@ class Sequence:
     features: np.ndarray          # (F, D) float32 autoencoder features
     labels: np.ndarray            # (F,) terminal index, -1 unlabelled
     clips: list[tuple[int, int, str]]
+    weight: float = 1.0           # crops drawn per labelled frame, against real takes' 1
 
 
 def boundary_target(n: int, clips: list[tuple[int, int, str]], sigma: float) -> np.ndarray:
@@ -254,12 +262,17 @@ def build_temporal_head(input_size: int, classes: int, cfg: HeadConfig) -> Any:
             self.out = nn.Linear(cfg.channels, classes + 1)
             self.drop_in = nn.Dropout(cfg.input_dropout)
             self.drop = nn.Dropout(cfg.dropout)
+            self.gru = (nn.GRU(cfg.channels, cfg.channels // 2, batch_first=True,
+                               bidirectional=True) if cfg.recurrent else None)
 
         def forward(self, x):                     # (B, T, D) -> (B, T, K + 1)
             h = torch.relu(self.inp(self.drop_in(x))).transpose(1, 2)
             for conv in self.blocks:
                 h = h + torch.relu(conv(self.drop(h)))
-            return self.out(self.drop(h.transpose(1, 2)))
+            h = h.transpose(1, 2)
+            if self.gru is not None:
+                h = h + self.gru(self.drop(h))[0]
+            return self.out(self.drop(h))
 
     return TemporalHead()
 
@@ -275,9 +288,9 @@ def _crop(seq: Sequence, target: np.ndarray, centre: int, length: int):
     return seq.features[idx], labels, target[idx]
 
 
-def class_weights(labels: np.ndarray, classes: int) -> np.ndarray:
+def class_weights(labels: np.ndarray, classes: int, power: float = 0.5) -> np.ndarray:
     counts = np.bincount(labels[labels >= 0], minlength=classes).astype(float)
-    w = 1.0 / np.sqrt(np.maximum(counts, 1.0))
+    w = 1.0 / np.maximum(counts, 1.0) ** power
     w *= counts.sum() / max((w * counts).sum(), 1e-9)          # mean weight per frame 1
     return w.astype(np.float32)
 
@@ -288,32 +301,51 @@ def head_logits(torch: Any, head: Any, features: np.ndarray) -> np.ndarray:
 
 
 def train_temporal_head(versions: list[list[Sequence]], val: list[Sequence], classes: int,
-                        cfg: HeadConfig) -> tuple[Any, dict]:
+                        cfg: HeadConfig, refit: list[list[Sequence]] | None = None,
+                        ) -> tuple[Any, dict]:
     """Train on crops of the takes (each take's augmented copies in ``versions[i]``, the
     original first): each crop is centred on a labelled frame drawn at random from one copy
     at random; ``cfg.steps`` batches per epoch; early stopping on frame accuracy of the
-    validation takes (the best weights are kept)."""
+    validation takes ``val`` (not before ``cfg.min_epochs``; the best epoch is kept). With
+    ``refit`` (the validation takes' own copies) a fresh head is then trained on everything
+    for the best epoch count, so the validation takes are not lost to training."""
+    started = time.perf_counter()
+    head, history, best_epoch, best_acc = _train_head(versions, val, classes, cfg, cfg.epochs)
+    info = {"best_epoch": best_epoch, "val_accuracy": round(best_acc, 4),
+            "epochs_run": len(history), "history": [round(h["val_accuracy"], 4)
+                                                    for h in history]}
+    if refit and val:
+        head, _, _, _ = _train_head(versions + refit, [], classes, cfg, best_epoch)
+        info["refit_epochs"] = best_epoch
+    info["seconds"] = round(time.perf_counter() - started, 1)
+    return head, info
+
+
+def _train_head(versions: list[list[Sequence]], val: list[Sequence], classes: int,
+                cfg: HeadConfig, epochs: int) -> tuple[Any, list[dict], int, float]:
+    """One training run: (head with the best validation weights, or the last ones without
+    validation takes; history; best epoch; its validation accuracy)."""
     torch = import_torch(cfg.threads)
     torch.manual_seed(cfg.seed)
     rng = np.random.default_rng(cfg.seed)
     originals = [v[0] for v in versions]
     pool = [s for v in versions for s in v]
     labelled = [np.flatnonzero(s.labels >= 0) for s in pool]
-    weight = np.array([len(x) for x in labelled], dtype=float)
+    weight = np.array([len(x) * s.weight for x, s in zip(labelled, pool)], dtype=float)
     targets = [boundary_target(len(s.labels), s.clips, cfg.boundary_sigma) for s in pool]
     d = originals[0].features.shape[1]
     head = build_temporal_head(d, classes, cfg)
     weights = torch.from_numpy(class_weights(np.concatenate([s.labels for s in originals]),
-                                             classes) if cfg.balance
+                                             classes, cfg.balance_power) if cfg.balance
                                else np.ones(classes, dtype=np.float32))
     opt = torch.optim.AdamW(head.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
-    ce = torch.nn.CrossEntropyLoss(weight=weights, ignore_index=-1)
+    ce = torch.nn.CrossEntropyLoss(weight=weights, ignore_index=-1,
+                                   label_smoothing=cfg.label_smoothing)
     bce = torch.nn.functional.binary_cross_entropy_with_logits
-    best = (-float("inf"), None, 0)     # without validation takes: the lowest training loss
+    best = (-float("inf"), None, 0)
     history = []
     stale = 0
-    started = time.perf_counter()
-    for epoch in range(cfg.epochs):
+    for epoch in range(epochs):
         head.train()
         total = 0.0
         for _step in range(cfg.steps):
@@ -340,25 +372,25 @@ def train_temporal_head(versions: list[list[Sequence]], val: list[Sequence], cla
             pred = head_logits(torch, head, s.features)[:, :classes].argmax(axis=1)
             correct += int((pred[mask] == s.labels[mask]).sum())
             count += int(mask.sum())
-        acc = correct / max(count, 1) if val else -float(total)
+        acc = correct / max(count, 1) if val else float(epoch)   # no validation: the last
         history.append({"epoch": epoch + 1, "loss": round(total, 4), "val_accuracy": acc})
         if cfg.progress:
-            cfg.progress(Progress(f"temporal head: epoch {epoch + 1}/{cfg.epochs} validation "
-                                  f"accuracy {acc:.3f}", (epoch + 1) / cfg.epochs,
-                                  "temporal head",
-                                  {"epoch": epoch + 1, "epochs": cfg.epochs,
-                                   "val_accuracy": acc}))
+            cfg.progress(Progress(f"temporal head: epoch {epoch + 1}/{epochs} "
+                                  + (f"validation accuracy {acc:.3f}" if val else
+                                     f"loss {total / cfg.steps:.3f}"),
+                                  (epoch + 1) / epochs, "temporal head",
+                                  {"epoch": epoch + 1, "epochs": epochs,
+                                   "val_accuracy": acc if val else float("nan")}))
         if acc > best[0]:
             best = (acc, {k: v.clone() for k, v in head.state_dict().items()}, epoch + 1)
             stale = 0
         else:
             stale += 1
-            if stale >= cfg.patience:
+            if stale >= cfg.patience and epoch + 1 >= cfg.min_epochs:
                 break
     head.load_state_dict(best[1])
     head.eval()
-    return head, {"best_epoch": best[2], "val_accuracy": round(best[0], 4),
-                  "epochs_run": len(history), "seconds": round(time.perf_counter() - started, 1)}
+    return head, history, best[2], (best[0] if val else float("nan"))
 
 
 def state_arrays(module: Any, prefix: str) -> dict[str, np.ndarray]:
@@ -382,7 +414,7 @@ def modules_from_arrays(arrays: dict[str, np.ndarray], dilations: list[int],
     ae = build_autoencoder(int(input_size), int(code))
     ae.load_state_dict(ae_state)
     cfg = HeadConfig(channels=int(head_state["inp.weight"].shape[0]),
-                     dilations=tuple(dilations))
+                     dilations=tuple(dilations), recurrent="gru.weight_ih_l0" in head_state)
     head = build_temporal_head(int(head_state["inp.weight"].shape[1]), classes, cfg)
     head.load_state_dict(head_state)
     return ae.eval(), head.eval()

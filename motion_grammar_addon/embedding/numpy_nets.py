@@ -7,8 +7,9 @@ in a Blender without torch. Weight names follow the torch ``state_dict`` keys.
 - Stacked autoencoder: encoder ``Linear`` + ``tanh`` per hidden layer, linear code; the head
   features are every encoder layer's output side by side.
 - Temporal head: a per-frame input projection, residual blocks of dilated 3-tap convolutions
-  over time (``same`` padding by edge repetition, ReLU) and a per-frame output layer giving
-  ``K`` class logits and one boundary logit.
+  over time (``same`` padding by edge repetition, ReLU), optionally a residual bidirectional
+  GRU over the whole take, and a per-frame output layer giving ``K`` class logits and one
+  boundary logit.
 """
 
 from __future__ import annotations
@@ -70,12 +71,40 @@ def tcn_blocks(arrays: Arrays) -> int:
     return sum(1 for k in arrays if k.startswith("head.blocks.") and k.endswith(".weight"))
 
 
+def _sigmoid(x: np.ndarray) -> np.ndarray:
+    return 0.5 * (1.0 + np.tanh(0.5 * x))
+
+
+def gru_direction(arrays: Arrays, x: np.ndarray, suffix: str) -> np.ndarray:
+    """One direction of torch's ``GRU`` (gates r, z, n) over ``x`` (F, C_in) from a zero
+    state; ``suffix`` ``""`` forward, ``"_reverse"`` backward (run over reversed time)."""
+    w_ih, b_ih = arrays[f"head.gru.weight_ih_l0{suffix}"], arrays[f"head.gru.bias_ih_l0{suffix}"]
+    w_hh, b_hh = arrays[f"head.gru.weight_hh_l0{suffix}"], arrays[f"head.gru.bias_hh_l0{suffix}"]
+    size = w_hh.shape[1]
+    gates_x = _linear(x[::-1] if suffix else x, w_ih, b_ih).astype(np.float32)   # (F, 3H)
+    w_hh_t = np.ascontiguousarray(w_hh.T)
+    h = np.zeros(size, dtype=np.float32)
+    out = np.empty((len(x), size), dtype=np.float32)
+    for t in range(len(x)):
+        gx = gates_x[t]
+        gh = h @ w_hh_t + b_hh
+        r = _sigmoid(gx[:size] + gh[:size])
+        z = _sigmoid(gx[size:2 * size] + gh[size:2 * size])
+        n = np.tanh(gx[2 * size:] + r * gh[2 * size:])
+        h = (1 - z) * n + z * h
+        out[t] = h
+    return out[::-1] if suffix else out
+
+
 def temporal_head(arrays: Arrays, feats: np.ndarray, dilations: list[int]) -> np.ndarray:
     """(F, K + 1) logits: ``K`` terminals, then the boundary."""
     h = np.maximum(_linear(feats, arrays["head.inp.weight"], arrays["head.inp.bias"]), 0)
     for k, d in enumerate(dilations):
         h = h + np.maximum(dilated_conv(h, arrays[f"head.blocks.{k}.weight"],
                                         arrays[f"head.blocks.{k}.bias"], d), 0)
+    if "head.gru.weight_ih_l0" in arrays:
+        h = h + np.concatenate([gru_direction(arrays, h, ""),
+                                gru_direction(arrays, h, "_reverse")], axis=1)
     return _linear(h, arrays["head.out.weight"], arrays["head.out.bias"]).astype(np.float32)
 
 

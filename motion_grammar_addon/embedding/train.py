@@ -16,7 +16,7 @@ from .bundle import EmbeddingModel
 from .corpus import Take, load_corpus, session_of, split_takes
 from .decode import allowed_transitions
 from .evaluate import choose_boundary_smooth
-from .frames import ROOT_FEATURES, ROOT_MIRRORED, ROOT_VELOCITIES, skeleton_signature
+from .frames import ROOT_MIRRORED, ROOT_SWAPPED, ROOT_VELOCITIES, skeleton_signature
 from .model import (HeadConfig, Sequence, TrainConfig, state_arrays,
                     train_autoencoder, train_temporal_head)
 
@@ -45,11 +45,13 @@ def take_sequences(model: EmbeddingModel, take: Take, terminals: list[str],
         if take.root is not None:
             root = take.root.copy()
             root[:, list(ROOT_MIRRORED)] *= -1
+            for a, b in ROOT_SWAPPED:
+                root[:, [a, b]] = root[:, [b, a]]
         mf = model.head_input(mirror_pose_features(take.features, *mirror), root)
         bases.append((mf, mirror_labels(take.labels, terminals), mirror_clips(take.clips)))
         out.append(Sequence(*bases[-1]))
-    width = ROOT_FEATURES if model.root_inputs else 0
-    velocity = [feats.shape[1] - width + c for c in ROOT_VELOCITIES] if width else []
+    width = model.root_size
+    velocity = [feats.shape[1] - width + c for c in ROOT_VELOCITIES if c < width]
     for f, lab, clips in bases:
         for speed in speeds:
             sped, sped_labels, sped_clips = change_speed(f, lab, clips, speed)
@@ -68,27 +70,49 @@ def min_clip_frames(takes: list[Take], terminals: list[str], floor: int = 4) -> 
     return out
 
 
-def validation_groups(takes: list[Take]) -> set[str]:
-    """The heads' early-stopping fold: one capture session of the training takes, the one
-    whose labelled frames are closest to a sixth of all among the sessions whose terminals
-    all occur in other sessions too (a terminal captured in one session only, like the
-    screens of s_008, must stay in training)."""
-    counts: dict[str, int] = {}
-    terms: dict[str, set[int]] = {}
-    for t in takes:
-        name = session_of(t)
-        counts[name] = counts.get(name, 0) + int((t.labels >= 0).sum())
-        terms.setdefault(name, set()).update(np.unique(t.labels[t.labels >= 0]).tolist())
-    counts = {k: v for k, v in counts.items() if v > 0}
-    if len(counts) < 2:
-        return set()
+VALIDATION_SHARE = 1 / 6
+MAX_SESSION_SHARE = 0.4
 
-    def covered(name: str) -> bool:
-        others = set().union(*(terms[k] for k in counts if k != name))
-        return terms[name] <= others
-    candidates = [k for k in sorted(counts) if covered(k)] or sorted(counts)
-    target = sum(counts.values()) / 6
-    return {min(candidates, key=lambda k: abs(counts[k] - target))}
+
+def validation_groups(takes: list[Take], share: float = VALIDATION_SHARE,
+                      seed: int = 0) -> set[str]:
+    """The heads' early-stopping takes: one whole take (all players together) of every
+    capture session that has two or more labelled takes, the one whose labelled frames are
+    closest to ``share`` of the session's (and at most ``MAX_SESSION_SHARE`` of them), so
+    the validation accuracy follows every session the head learns from (one held-back
+    session stopped training after 1-2 epochs when it was a drill session).
+    A take is kept in training when it holds the last training frames of one of its
+    terminals."""
+    rng = np.random.default_rng(seed)
+    frames: dict[str, int] = {}
+    terms: dict[str, set[int]] = {}
+    sessions: dict[str, list[str]] = {}
+    for t in takes:
+        n = int((t.labels >= 0).sum())
+        if not n:
+            continue
+        frames[t.group] = frames.get(t.group, 0) + n
+        terms.setdefault(t.group, set()).update(np.unique(t.labels[t.labels >= 0]).tolist())
+        if t.group not in sessions.setdefault(session_of(t), []):
+            sessions[session_of(t)].append(t.group)
+    remaining = {g: 1 for g in frames}
+    chosen: set[str] = set()
+
+    def last_examples(group: str) -> bool:
+        others = set().union(*(terms[g] for g in remaining if g != group and remaining[g]))
+        return not terms[group] <= others
+    for name in sorted(sessions):
+        groups = sorted(sessions[name])
+        total = sum(frames[g] for g in groups)
+        fits = [g for g in groups if frames[g] <= MAX_SESSION_SHARE * total
+                and not last_examples(g)]
+        if len(groups) < 2 or not fits:
+            continue
+        rng.shuffle(fits)
+        pick = min(fits, key=lambda g: abs(frames[g] - share * total))
+        chosen.add(pick)
+        remaining[pick] = 0
+    return chosen
 
 
 def train_model(takes: list[Take], terminals: list[str], cfg: TrainConfig,
@@ -113,23 +137,96 @@ def train_model(takes: list[Take], terminals: list[str], cfg: TrainConfig,
                         root_inputs=root_inputs, info=dict(autoencoder.info))
     else:
         model = train_autoencoder_model(takes, terminals, cfg, grammar, root_inputs)
-    val_groups = validation_groups(labelled)
-    fit = [t for t in labelled if session_of(t) not in val_groups]
-    val = [t for t in labelled if session_of(t) in val_groups]
+    val_groups = validation_groups(labelled, seed=cfg.seed)
+    fit = [t for t in labelled if t.group not in val_groups]
+    val = [t for t in labelled if t.group in val_groups]
     head_cfg.progress = sub_progress(cfg.progress, 0.7, 0.3)
-    versions = [take_sequences(model, t, terminals, augment) for t in fit]
-    val_seqs = [take_sequences(model, t, terminals, False)[0] for t in val]
-    head, head_info = train_temporal_head(versions, val_seqs, len(terminals), head_cfg)
-    model.arrays.update(state_arrays(head, "head"))
-    model.dilations = list(head_cfg.dilations)
-    model.min_frames = min_clip_frames(fit + val, terminals)
-    model.boundary_smooth = choose_boundary_smooth(model, val)
+    model, head_info = fit_head(model, fit, val, terminals, head_cfg, augment,
+                                unlabelled=takes if head_cfg.self_training else ())
     model.info.update({"labelled_frames": int(sum((t.labels >= 0).sum() for t in labelled)),
                        "validation_sessions": sorted(val_groups), "head": head_info,
                        "boundary_smooth": model.boundary_smooth,
                        "augment": augment, "balance": head_cfg.balance,
+                       "head_config": head_settings(head_cfg),
                        "seconds": round(time.perf_counter() - started, 1)})
     return model
+
+
+def head_settings(cfg: HeadConfig) -> dict:
+    """The head's training settings as plain values (recorded in the model's info)."""
+    return {k: (list(v) if isinstance(v, tuple) else v) for k, v in cfg.__dict__.items()
+            if isinstance(v, (int, float, bool, str, tuple))}
+
+
+def fit_head(model: EmbeddingModel, fit: list[Take], val: list[Take], terminals: list[str],
+             cfg: HeadConfig, augment: bool = True, unlabelled: list[Take] | tuple = (),
+             ) -> tuple[EmbeddingModel, dict]:
+    """``model`` (its autoencoder) with a temporal head trained on the labelled takes ``fit``
+    (with their mirrored and speed-changed copies), early-stopped on ``val`` and refitted
+    on both for the best epoch count; its decoding settings (minimum clip lengths, boundary
+    smoothing) from the same takes. With ``cfg.self_training`` rounds, the head then labels
+    the unlabelled frames of ``unlabelled`` (grammar decoding; clips of confidence at least
+    ``cfg.pseudo_confidence``) and a fresh head is trained with those pseudo-labels beside
+    the real ones (``cfg.pseudo_share`` of the crops)."""
+    versions = [take_sequences(model, t, terminals, augment) for t in fit]
+    val_seqs = [take_sequences(model, t, terminals, False)[0] for t in val]
+    refit = [take_sequences(model, t, terminals, augment) for t in val]
+    head, info = train_temporal_head(versions, val_seqs, len(terminals), cfg, refit=refit)
+    model = with_head(model, head, cfg.dilations)
+    model.min_frames = min_clip_frames(fit + val, terminals)
+    rounds = []
+    for _ in range(cfg.self_training if unlabelled else 0):
+        pseudo = pseudo_labelled(model, unlabelled, cfg.pseudo_confidence, cfg.pseudo_share,
+                                 sum(int((s.labels >= 0).sum()) for v in versions + refit
+                                     for s in v))
+        if not pseudo:
+            break
+        head, info_round = train_temporal_head(versions + pseudo, val_seqs, len(terminals),
+                                               cfg, refit=refit)
+        info_round["pseudo_frames"] = int(sum((s.labels >= 0).sum() for v in pseudo
+                                              for s in v))
+        rounds.append(info_round)
+        model = with_head(model, head, cfg.dilations)
+    if rounds:
+        info["self_training"] = rounds
+    model.boundary_smooth = choose_boundary_smooth(model, val)
+    info["boundary_smooth"] = model.boundary_smooth
+    return model, info
+
+
+def with_head(model: EmbeddingModel, head, dilations) -> EmbeddingModel:
+    """A copy of ``model`` holding its autoencoder and ``head``'s weights."""
+    arrays = {k: v for k, v in model.arrays.items() if k.startswith("ae.")}
+    arrays.update(state_arrays(head, "head"))
+    return replace(model, arrays=arrays, dilations=list(dilations))
+
+
+def pseudo_labelled(model: EmbeddingModel, takes: list[Take], confidence: float, share: float,
+                    real_frames: int, trim: int = 3) -> list[list[Sequence]]:
+    """The unlabelled frames of ``takes`` labelled by ``model`` (grammar decoding): clips of
+    at least ``confidence``, less ``trim`` frames at each end, lying wholly in unlabelled
+    frames; one sequence per take whose crop weight makes all of them together ``share`` of
+    the crops beside ``real_frames`` real labelled frames."""
+    out: list[Sequence] = []
+    index = {t: k for k, t in enumerate(model.terminals)}
+    for t in takes:
+        feats = model.head_input(t.features, t.root)
+        boundary, probs = model.predict_features(feats)
+        labels = np.full(len(t.labels), -1, dtype=np.int64)
+        clips = []
+        for c in model.decode(boundary, probs):
+            a, b = c.start + trim, c.end - trim
+            if c.confidence < confidence or b - a + 1 < 4 or (t.labels[a:b + 1] >= 0).any():
+                continue
+            labels[a:b + 1] = index[c.terminal]
+            clips.append((a, b, c.terminal))
+        if clips:
+            out.append(Sequence(feats, labels, clips))
+    total = sum(int((s.labels >= 0).sum()) for s in out)
+    if not total:
+        return []
+    weight = share * real_frames / max((1 - share) * total, 1e-9)
+    return [[replace(s, weight=weight)] for s in out]
 
 
 def train_autoencoder_model(takes: list[Take], terminals: list[str], cfg: TrainConfig,

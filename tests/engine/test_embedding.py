@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from motion_grammar_addon.embedding import pose_features, stack_windows
-from motion_grammar_addon.embedding.frames import root_features
+from motion_grammar_addon.embedding.frames import ROOT_FEATURES, root_features
 from motion_grammar_addon.embedding.augment import (change_speed, mirror_labels, mirror_map,
                                                     mirror_pose_features)
 from motion_grammar_addon.embedding.bundle import default_model_path, load_model
@@ -95,6 +95,33 @@ def test_mirroring_swaps_left_and_right(shared_mocap, snu_corpus):
     swapped = mirror_labels(labels, terminals)
     assert [terminals[swapped[0]], terminals[swapped[1]], swapped[2]] == \
         ["pivot_right", "dribble", -1]
+
+
+def test_hand_features_tell_dribbling_from_running_in_every_session(snu_corpus):
+    """The hands' vertical-speed spread (root features 7-8) is higher while dribbling than
+    while running in every session that labels both (s_003's dribbles are as fast as runs)."""
+    takes, terminals = snu_corpus
+    dribble, run = terminals.index("dribble"), terminals.index("run")
+    pumping = {}
+    for t in takes:
+        for k in (dribble, run):
+            if (t.labels == k).any():
+                pumping.setdefault((session_of(t), k), []).append(t.root[t.labels == k, 7:9]
+                                                                  .max(axis=1))
+    both = {s for s, k in pumping if (s, dribble) in pumping and (s, run) in pumping}
+    assert len(both) >= 2
+    for session in both:
+        assert np.median(np.concatenate(pumping[session, dribble])) > \
+            1.2 * np.median(np.concatenate(pumping[session, run])), session
+
+
+def test_root_features_of_the_retargeted_cmu_takes_move(shared_mocap):
+    """The retargeted CMU skeleton's rest offsets are not mirror-symmetric; its hips are
+    still found by name, so its walks have a forward speed (they were all zeros)."""
+    motion = read_bvh(shared_mocap / "snu_cmu69_retarget/motion/69_01_1.bvh")
+    root = root_features(motion)
+    assert root.shape == (motion.num_frames, ROOT_FEATURES)
+    assert np.median(root[:, 0]) > 0.5 and np.median(root[:, 4]) > 0.8
 
 
 def test_speed_change_keeps_labels_with_their_frames():
@@ -200,6 +227,43 @@ def test_seeded_training_reaches_a_stated_accuracy_on_an_unseen_session(snu_corp
     assert row["clip_recall"] >= 0.25
 
 
+def test_early_stopping_validates_on_every_session(snu_corpus):
+    """One take of every session with two or more labelled takes is held back for early
+    stopping (one whole drill session stopped the head after 1-2 epochs), and no terminal
+    loses its last training frames to it."""
+    from motion_grammar_addon.embedding.train import validation_groups
+    takes, _ = snu_corpus
+    labelled = [t for t in takes if (t.labels >= 0).any()]
+    groups = validation_groups(labelled)
+    sessions = {session_of(t) for t in labelled}
+    many = {s for s in sessions if len({t.group for t in labelled if session_of(t) == s}) > 1}
+    assert {session_of(g) for g in groups} == many and len(groups) == len(many)
+    fit = [t for t in labelled if t.group not in groups]
+    held = [t for t in labelled if t.group in groups]
+    seen = {int(k) for t in fit for k in np.unique(t.labels[t.labels >= 0])}
+    assert all(set(np.unique(t.labels[t.labels >= 0]).tolist()) <= seen for t in held)
+    share = sum(int((t.labels >= 0).sum()) for t in held) / \
+        sum(int((t.labels >= 0).sum()) for t in labelled)
+    assert 0.05 <= share <= 0.3
+
+
+def test_numpy_recurrent_head_matches_torch():
+    torch = pytest.importorskip("torch")
+    torch.set_num_threads(1)
+    from motion_grammar_addon.embedding import numpy_nets
+    from motion_grammar_addon.embedding.model import (HeadConfig, build_temporal_head,
+                                                      state_arrays)
+    torch.manual_seed(0)
+    cfg = HeadConfig(channels=16, recurrent=True)
+    head = build_temporal_head(12, 5, cfg).eval()
+    x = np.random.default_rng(0).normal(size=(200, 12)).astype(np.float32)
+    arrays = state_arrays(head, "head")
+    with torch.no_grad():
+        expected = head(torch.from_numpy(x[None]))[0].numpy()
+    assert np.abs(numpy_nets.temporal_head(arrays, x, list(cfg.dilations)) - expected).max() \
+        <= 1e-5
+
+
 def test_training_is_reproducible_with_a_seed(snu_corpus, small_model):
     pytest.importorskip("torch")
     from motion_grammar_addon.embedding.model import TrainConfig
@@ -255,7 +319,8 @@ def test_save_load_round_trip_and_skeleton_refusal(small_model, tmp_path, shared
     loaded = load_model(path)
     rng = np.random.default_rng(0)
     frames = rng.uniform(-1, 1, (40, 189)).astype(np.float32)
-    root = rng.normal(size=(40, 5)).astype(np.float32)
+    root = rng.normal(size=(40, ROOT_FEATURES)).astype(np.float32)
+    assert loaded.root_size == ROOT_FEATURES
     assert np.array_equal(loaded.predict(frames, root)[1], small_model.predict(frames, root)[1])
     with pytest.raises(ValueError, match="root"):
         loaded.predict(frames)
