@@ -46,6 +46,8 @@ LABELS = {"thesis_ae": "thesis heads, AE features", "thesis_pca": "thesis heads,
           "temporal head + grammar decoding", "temporal_no_grammar": "  - grammar (spans "
           "labelled alone)", "temporal_frame_viterbi": "  frame-level grammar Viterbi",
           "temporal_ensemble": "  averaged with the thesis classifier",
+          "temporal_transitions_only": "  grammar transitions, no minimum lengths",
+          "temporal_gru": "  temporal head + bidirectional GRU",
           "temporal_no_root": "  - root motion input", "temporal_no_augment":
           "  - mirroring and speed changes", "temporal_no_balance": "  - class balancing",
           "temporal_pca": "  temporal head on PCA features"}

@@ -36,7 +36,7 @@ from .train import (fit_head, with_head, min_clip_frames, train_autoencoder_mode
 log = logging.getLogger(__name__)
 METRICS = SCORES
 ALL_METHODS = ("thesis_ae", "thesis_pca", "velocity", "temporal_grammar", "temporal_no_grammar",
-               "temporal_frame_viterbi", "temporal_no_root", "temporal_no_augment",
+               "temporal_frame_viterbi", "temporal_gru", "temporal_no_root", "temporal_no_augment",
                "temporal_no_balance", "temporal_pca")
 DEFAULT_METHODS = tuple(m for m in ALL_METHODS if m != "temporal_no_balance")  # time
 
@@ -166,9 +166,10 @@ class _Fold:
         return rows
 
     def temporal(self, name: str, augment: bool = True, balance: bool = True,
-                 pca_input: bool = False, root: bool = True):
-        """A temporal head trained on this fold: (model, its input per take, info)."""
-        hcfg = replace(self.cfg.head, balance=balance, progress=None)
+                 pca_input: bool = False, root: bool = True, **head):
+        """A temporal head trained on this fold: (model, its input per take, info);
+        ``head``: ``HeadConfig`` settings that differ from the run's."""
+        hcfg = replace(self.cfg.head, balance=balance, progress=None, **head)
         model = replace(self.base, root_inputs=root)
         t0 = time.perf_counter()
         if pca_input:
@@ -191,19 +192,22 @@ class _Fold:
         return trained, feat_of, info
 
     def score(self, model: EmbeddingModel, feat_of, grammar: bool = True,
-              frames: bool = False, ensemble: bool = False) -> HeadScores:
+              frames: bool = False, ensemble: bool = False,
+              min_frames: np.ndarray | None = None) -> HeadScores:
         """``ensemble``: the temporal head's terminal probabilities averaged with the thesis
         classification head's (boundaries from the temporal head)."""
         def propose(t: Take):
             boundary, probs = model.predict_features(feat_of(t))
             if ensemble:
                 probs = 0.5 * (probs + self.thesis_predict(t)[1])
-            clips = model.decode(boundary, probs, grammar=grammar, frames=frames)
+            clips = model.decode(boundary, probs, grammar=grammar, frames=frames,
+                                 min_frames=min_frames)
             return decoded_proposal(clips, len(t.labels), self.terminals)
         return score_proposals(self.held, propose, self.terminals, seen=self.seen)
 
 
-TEMPORAL_ABLATIONS = (("temporal_no_root", {"root": False}),
+TEMPORAL_ABLATIONS = (("temporal_gru", {"recurrent": True}),
+                      ("temporal_no_root", {"root": False}),
                       ("temporal_no_augment", {"augment": False}),
                       ("temporal_no_balance", {"balance": False}),
                       ("temporal_pca", {"pca_input": True}))
@@ -224,12 +228,19 @@ def run_fold(takes: list[Take], terminals: list[str], held_sessions: list[str],
         scores["temporal_grammar"] = fold.score(model, feat_of)
         scores["temporal_no_grammar"] = fold.score(model, feat_of, grammar=False)
         scores["temporal_frame_viterbi"] = fold.score(model, feat_of, frames=True)
+        scores["temporal_transitions_only"] = fold.score(
+            model, feat_of, min_frames=np.ones(len(terminals), dtype=np.int64))
+        if cfg.cache is not None:
+            model.save(Path(cfg.cache).parent / f"temporal_{'-'.join(held_sessions)}.mgemb")
         if "thesis_ae" in methods:
             scores["temporal_ensemble"] = fold.score(model, feat_of, ensemble=True)
     for name, kwargs in TEMPORAL_ABLATIONS:
         if name in methods:
-            model, feat_of, _ = fold.temporal(name, **kwargs)
+            model, feat_of, out[name] = fold.temporal(name, **kwargs)
             scores[name] = fold.score(model, feat_of)
+            if cfg.cache is not None:
+                model.save(Path(cfg.cache).parent /
+                           f"{name}_{'-'.join(held_sessions)}.mgemb")
     out["scores"] = scores
     return out
 
@@ -269,5 +280,6 @@ def cross_validate(takes: list[Take], terminals: list[str], cfg: CVConfig) -> di
     summary["coverage"] = [round(r["coverage"], 4) for r in results]
     summary["timings"] = [{k: round(v, 1) for k, v in r["timings"].items()} for r in results]
     summary["temporal_head"] = [r.get("temporal_head") for r in results]
+    summary["temporal_gru_head"] = [r.get("temporal_gru") for r in results]
     summary["terminals"] = terminals
     return summary

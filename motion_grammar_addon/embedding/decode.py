@@ -4,7 +4,7 @@ Which terminal may directly follow which is read off the motion grammar: ``a`` t
 allowed when some sentence of one of its start symbols has them side by side, or when ``a``
 may end a player's part and ``b`` begin one (a long take holds several parts one after the
 other, an attack then a defence). Each terminal ``k`` is a left-to-right chain of
-``min_frames[k]`` states (the shortest clip of that terminal in the library) whose last state
+``min_frames[k]`` states (``train.min_clip_frames``: half the library's shortest) whose last state
 repeats, so no decoded clip is shorter than its terminal's minimum and every change of clip
 is an allowed transition (a repeated terminal counts as a new clip only where the grammar
 allows ``k`` after ``k``). Emission of frame ``t`` in a state of ``k``: ``log p_k(t)`` plus

@@ -60,13 +60,21 @@ def take_sequences(model: EmbeddingModel, take: Take, terminals: list[str],
     return out
 
 
-def min_clip_frames(takes: list[Take], terminals: list[str], floor: int = 4) -> np.ndarray:
-    """Shortest labelled clip of each terminal (frames), ``floor`` for terminals without."""
+MIN_LENGTH_SHARE = 0.5
+
+
+def min_clip_frames(takes: list[Take], terminals: list[str], floor: int = 4,
+                    share: float = MIN_LENGTH_SHARE) -> np.ndarray:
+    """The decoder's minimum clip length per terminal: ``share`` of the shortest labelled
+    clip of that terminal (frames), at least ``floor``; ``floor`` for terminals without
+    clips. Not the shortest itself: with few clips per terminal it is far too long for
+    other captures (shoot learnt from s_009 alone: 51 frames), and the strict minimum cut
+    the held-out frame accuracy of s_006 + s_007 from 0.53 to 0.41 (docs/embedding.md)."""
     out = np.full(len(terminals), floor, dtype=np.int64)
     for k, name in enumerate(terminals):
         lengths = [b - a + 1 for t in takes for a, b, c in t.clips if c == name]
         if lengths:
-            out[k] = max(floor, min(lengths))
+            out[k] = max(floor, int(share * min(lengths)))
     return out
 
 
@@ -144,7 +152,7 @@ def train_model(takes: list[Take], terminals: list[str], cfg: TrainConfig,
     model, head_info = fit_head(model, fit, val, terminals, head_cfg, augment,
                                 unlabelled=takes if head_cfg.self_training else ())
     model.info.update({"labelled_frames": int(sum((t.labels >= 0).sum() for t in labelled)),
-                       "validation_sessions": sorted(val_groups), "head": head_info,
+                       "validation_takes": sorted(val_groups), "head": head_info,
                        "boundary_smooth": model.boundary_smooth,
                        "augment": augment, "balance": head_cfg.balance,
                        "head_config": head_settings(head_cfg),

@@ -219,12 +219,13 @@ def test_seeded_training_reaches_a_stated_accuracy_on_an_unseen_session(snu_corp
     held = [t for t in takes if session_of(t) == SMALL_HELD and (t.labels >= 0).any()]
     report = evaluate_model(small_model, held)
     print(report)
-    # two sessions, 2 autoencoder epochs on every 4th frame, 12 head epochs (about a minute
-    # on one idle thread); measured with seed 3: frame accuracy 0.356, boundary F1 0.569,
-    # clip recall 0.343 (a broken pipeline gives about 0.05)
+    # two sessions, 2 autoencoder epochs on every 4th frame, 12 head epochs (early stopping
+    # on one take of each session, then the refit); measured with seed 3: frame accuracy
+    # 0.523, boundary F1 0.689, clip recall 0.529 (before the issue-16 follow-up: 0.356,
+    # 0.569, 0.343; a broken pipeline gives about 0.05)
     row = report["grammar_viterbi"]
-    assert row["frame_accuracy"] >= 0.30 and row["boundary_f1"] >= 0.45
-    assert row["clip_recall"] >= 0.25
+    assert row["frame_accuracy"] >= 0.45 and row["boundary_f1"] >= 0.60
+    assert row["clip_recall"] >= 0.42
 
 
 def test_early_stopping_validates_on_every_session(snu_corpus):
