@@ -52,8 +52,9 @@ def root_features(motion: Motion) -> np.ndarray:
     lengths); then each hand's height above the pelvis (left, right; leg lengths) and the
     standard deviation of its vertical speed over ``HAND_WINDOW`` frames (left, right; leg
     lengths per second): dribbling pumps one hand up and down at any running speed, which
-    tells a fast dribble from a run in every capture session (docs/embedding.md). Pose features hold no root motion, yet walk, run, idle and guard differ mostly
-    by it. The lateral axis runs between the hips (the first child of the root that has a
+    tells a fast dribble from a run in every capture session (docs/embedding.md). Pose
+    features hold no root motion, yet walk, run, idle and guard differ mostly by it. The
+    lateral axis runs between the hips (the first child of the root that has a
     left/right twin by name; the rest offsets need not be symmetric, as in the retargeted
     CMU takes); Y is up (BVH)."""
     from ..motion.fk import forward_kinematics

@@ -103,11 +103,11 @@ def validation_groups(takes: list[Take], share: float = VALIDATION_SHARE,
         terms.setdefault(t.group, set()).update(np.unique(t.labels[t.labels >= 0]).tolist())
         if t.group not in sessions.setdefault(session_of(t), []):
             sessions[session_of(t)].append(t.group)
-    remaining = {g: 1 for g in frames}
+    kept = set(frames)                  # take groups still in training
     chosen: set[str] = set()
 
     def last_examples(group: str) -> bool:
-        others = set().union(*(terms[g] for g in remaining if g != group and remaining[g]))
+        others = set().union(*(terms[g] for g in kept if g != group))
         return not terms[group] <= others
     for name in sorted(sessions):
         groups = sorted(sessions[name])
@@ -119,7 +119,7 @@ def validation_groups(takes: list[Take], share: float = VALIDATION_SHARE,
         rng.shuffle(fits)
         pick = min(fits, key=lambda g: abs(frames[g] - share * total))
         chosen.add(pick)
-        remaining[pick] = 0
+        kept.discard(pick)
     return chosen
 
 
@@ -128,8 +128,8 @@ def train_model(takes: list[Take], terminals: list[str], cfg: TrainConfig,
                 augment: bool = True, root_inputs: bool = True,
                 autoencoder: EmbeddingModel | None = None) -> EmbeddingModel:
     """Autoencoder on every frame of ``takes`` (labels unused; or ``autoencoder``'s, trained
-    before on the same takes), then the temporal head on the labelled takes, early-stopped
-    on one held-back capture session of them."""
+    before on the same takes), then the temporal head on the labelled takes (``fit_head``:
+    early-stopped on one take of every session, then refitted on all)."""
     started = time.perf_counter()
     head_cfg = head_cfg or HeadConfig(seed=cfg.seed, threads=cfg.threads, cancel=cfg.cancel)
     labelled = [t for t in takes if (t.labels >= 0).any()]
