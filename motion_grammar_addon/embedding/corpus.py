@@ -39,7 +39,7 @@ class Take:
     labels: np.ndarray            # (F,) terminal index or -1
     phase: np.ndarray             # (F,) sin(pi * i / N) inside labelled clips, nan outside
     clips: list[tuple[int, int, str]] = field(default_factory=list)  # inclusive spans
-    root: np.ndarray | None = None  # (F, 5) frames.root_features
+    root: np.ndarray | None = None  # (F, 9) frames.root_features
 
 
 def prepare_motion(motion: Motion) -> Motion:
