@@ -256,6 +256,7 @@ def run_one(bpy, name: str, source: Path | None, library, args, start: StartFile
            "synth_s": 0.0, "render_s": 0.0, "message": ""}
     t0 = time.perf_counter()
     scene = start.enter(bpy)
+    scene_motion = None      # the synthesiser's evaluation (SynthesisResult.scene, issue 13)
     if script is not None:
         t = time.perf_counter()
         plan, feasible = animate(script, library, args)
@@ -276,7 +277,7 @@ def run_one(bpy, name: str, source: Path | None, library, args, start: StartFile
         t = time.perf_counter()
         result = synthesise(diagram, library, args)
         row["synth_s"] = time.perf_counter() - t
-        plan = result.plan
+        plan, scene_motion = result.plan, getattr(result, "scene", None)
         row["feasible"] = bool(result.feasible)
     table = plan_violations(plan)
     row["feasible"] = not table if row["feasible"] is None else bool(row["feasible"] and not table)
@@ -291,7 +292,7 @@ def run_one(bpy, name: str, source: Path | None, library, args, start: StartFile
         from motion_grammar.blender_io import retarget
         retarget.assign_from_specs(scene, args.rig, args.rig_map)
         retarget.set_keep_strips(scene, args.keep_nla)
-    play = play_mod.build_play(plan, library, scene)
+    play = play_mod.build_play(plan, library, scene, scene_motion=scene_motion)
     render.configure(scene, render.RenderOptions(
         engine=args.engine, resolution=render.parse_resolution(args.resolution),
         samples=args.samples, frame_step=args.frame_step))

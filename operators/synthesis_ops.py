@@ -150,8 +150,11 @@ def apply_result(context, job: SynthesisJob) -> str:
     result = job.result
     plan = result.plan
     scene = context.scene
-    # the play camera frames the play unless the animator looks through a camera of their own
+    # the scene the synthesiser evaluated (SynthesisResult.scene, issue 13) is written as it
+    # is, not evaluated again; the play camera frames it unless the animator has a camera of
+    # their own
     play_mod.build_play(plan, job.inputs.library, scene,
+                        scene_motion=getattr(result, "scene", None),
                         frame_camera=render.animator_camera(scene) is None)
     props = settings(context)
     props.last_feasible = bool(result.feasible)
