@@ -4,6 +4,7 @@ time for a five-sentence script with warm caches (the situation inside Blender).
     .venv/bin/python bench/bench_text.py
     .venv/bin/python bench/bench_text.py --feasibility [--time-limit 3]
     .venv/bin/python bench/bench_text.py --annotated [--feasibility] [--heldout]
+    .venv/bin/python bench/bench_text.py --annotated --feasibility --set scripts_blind_fresh.json
     .venv/bin/python bench/bench_text.py --speed
     .venv/bin/python bench/bench_text.py --vectors
 
@@ -37,6 +38,27 @@ from motion_grammar_addon.text.vectors import load_vectors  # noqa: E402
 SETS = ("scripts.json", "scripts_heldout.json", "scripts_heldout2.json")
 FIVE = ("A1 dribbles to the wing. A3 sets a screen on D2. A2 cuts to the basket. "
         "A1 passes the ball to A2. A2 lays it in.")
+
+
+# The parts of a cold start, timed inside one new process (as `text animate` runs them).
+COLD_PHASES = """
+import sys, time
+t0 = time.perf_counter()
+from motion_grammar_addon.text.nlp import load_pipeline
+nlp = load_pipeline(); t1 = time.perf_counter()
+from motion_grammar_addon.library import default_library_path, load_library
+library = load_library(default_library_path()); t2 = time.perf_counter()
+from motion_grammar_addon.text import VerbMapper
+mapper = VerbMapper(sorted(library.terminals())); t3 = time.perf_counter()
+from motion_grammar_addon.text.animate import animate_script
+from motion_grammar_addon.text.extract import extract_script
+parsed = extract_script(open(sys.argv[1]).read()); t4 = time.perf_counter()
+result = animate_script(parsed and open(sys.argv[1]).read(), library, mapper=mapper,
+                        parsed=parsed); t5 = time.perf_counter()
+print(f"spaCy import + model + rules {t1 - t0:.2f} s, library {t2 - t1:.2f} s, word vectors "
+      f"{t3 - t2:.2f} s, reading {t4 - t3:.2f} s, staging + sampling {t5 - t4:.2f} s "
+      f"({'feasible' if result.feasible else 'infeasible'})")
+"""
 
 
 def feasibility(library, mapper, time_limit: float) -> None:
@@ -73,12 +95,14 @@ def feasibility(library, mapper, time_limit: float) -> None:
 
 
 def annotated(library, mapper, heldout: bool, with_feasibility: bool,
-              time_limit: float) -> None:
-    """Per-action scores on the blind-written sets (see tests/data/scripts_blind_README.md)."""
+              time_limit: float, sets: list[str] | None = None) -> None:
+    """Per-action scores on the blind-written sets (see tests/data/scripts_blind_README.md);
+    ``sets`` names other annotated files in tests/data (the fresh held-out set)."""
     import json
 
     from motion_grammar_addon.text.evaluate import evaluate_annotated
-    names = ["scripts_blind_tuning.json"] + (["scripts_blind_heldout.json"] if heldout else [])
+    names = sets or (["scripts_blind_tuning.json"]
+                     + (["scripts_blind_heldout.json"] if heldout else []))
     for name in names:
         path = REPO / "tests" / "data" / name
         texts = {s["id"]: s["text"] for s in json.loads(path.read_text())["scripts"]}
@@ -120,9 +144,12 @@ def speed(library, mapper) -> None:
             cold.append(time.perf_counter() - t)
             if res.returncode != 0:
                 print(res.stderr[-2000:])
+        phases = subprocess.run([sys.executable, "-c", COLD_PHASES, str(script)], env=env,
+                                capture_output=True, text=True)
     print(f"\ncold command line, five sentences: {', '.join(f'{c:.2f}' for c in cold)} s "
-          f"(min {min(cold):.2f} s; a bare 'import numpy' process {min(base):.2f} s, ratio "
-          f"{min(cold) / min(base):.1f}x)")
+          f"(min {min(cold):.2f} s, goal 4 s; a bare 'import numpy' process {min(base):.2f} s,"
+          f" ratio {min(cold) / min(base):.1f}x)")
+    print(f"  where a cold process spends it: {phases.stdout.strip() or phases.stderr[-500:]}")
     animate_script("A1 passes to A2.", library, mapper=mapper, time_limit=2.0)   # warm-up
     warm, synth = [], []
     for seed in range(3):
@@ -133,7 +160,8 @@ def speed(library, mapper) -> None:
         t = time.perf_counter()
         synthesize(diagram, library, "basketball", seed=seed, time_limit=5.0, chains=2)
         synth.append(time.perf_counter() - t)
-    print(f"warm (inside Blender), five sentences: {', '.join(f'{w:.2f}' for w in warm)} s; "
+    print(f"warm (inside Blender), five sentences: {', '.join(f'{w:.2f}' for w in warm)} s "
+          f"(min {min(warm):.2f} s, goal 2 s); "
           f"synthesising the staged diagram alone {', '.join(f'{s:.2f}' for s in synth)} s "
           f"(ratio {sum(warm) / sum(synth):.2f}); last scene "
           f"{'feasible' if result.feasible else 'infeasible'}")
@@ -187,6 +215,9 @@ def main() -> int:
                         help="score the blind-written annotated set per action")
     parser.add_argument("--heldout", action="store_true",
                         help="with --annotated: also the held-out half (measure only)")
+    parser.add_argument("--set", action="append", dest="sets", metavar="FILE",
+                        help="with --annotated: score this file of tests/data instead "
+                        "(repeatable), e.g. scripts_blind_fresh.json")
     parser.add_argument("--speed", action="store_true", help="cold and warm timings")
     parser.add_argument("--vectors", action="store_true",
                         help="packaged float16 vectors against the full float32 GloVe")
@@ -195,7 +226,8 @@ def main() -> int:
         library = load_library(default_library_path())
         mapper = VerbMapper(sorted(library.terminals()))
         if args.annotated:
-            annotated(library, mapper, args.heldout, args.feasibility, args.time_limit)
+            annotated(library, mapper, args.heldout, args.feasibility, args.time_limit,
+                      args.sets)
         if args.speed:
             speed(library, mapper)
         if args.vectors:

@@ -208,8 +208,8 @@ def apply_scene(scene_motion: SceneMotion, library, *, scene=None,
         result.strips[pid] = write_player_track(rig, skeleton, motion, play, frame_count, rest)
     ball = scene_motion.ball
     if own:
-        done = retarget_mod.apply_prepared(prepared, plan, library, scene, coll, play,
-                                           motions=motions, ball=ball, frame_start=FRAME_OFFSET)
+        done = retarget_mod.apply_prepared(prepared, scene_motion, coll, play,
+                                           frame_start=FRAME_OFFSET)
         result.rigs.update({pid: r.rig.name for pid, r in done.results.items()})
         ball = done.ball
     if with_ball:
@@ -235,19 +235,6 @@ def stored_plan(scene=None) -> dict | None:
 
 
 # ----------------------------------------------------------------------------- bake
-def _write_channel_keys(action, slot, names: list[str], frames: np.ndarray,
-                        quats: np.ndarray, locs: np.ndarray, keyed_loc: np.ndarray) -> None:
-    """Bulk-write pose-bone quaternion/location keys (already in pose-channel space)."""
-    bag = action.layers.new("Layer").strips.new(type='KEYFRAME').channelbag(slot, ensure=True)
-    for j, name in enumerate(names):
-        group = bag.groups.new(name)
-        base = f'pose.bones["{bpy.utils.escape_identifier(name)}"]'
-        actions_mod.key_curves(bag, base + ".rotation_quaternion", frames, quats[:, j],
-                               group=group)
-        if keyed_loc[j]:
-            actions_mod.key_curves(bag, base + ".location", frames, locs[:, j], group=group)
-
-
 def bake_play(play: str, scene=None) -> dict[str, str]:
     """Evaluate every character's NLA stack frame by frame into one action per character.
 
@@ -294,7 +281,8 @@ def bake_play(play: str, scene=None) -> dict[str, str]:
         pid = rig.get(characters.PLAYER_PROP, rig.name)
         action = bpy.data.actions.new(f"{pid} baked")
         slot = action.slots.new(id_type='OBJECT', name=pid)
-        _write_channel_keys(action, slot, names, frames.astype(np.float64), q, l, keyed)
+        actions_mod.write_channel_keys(action, slot, names, frames.astype(np.float64), q, l,
+                                       keyed)
         action["mg_baked"] = True
         action["mg_play"] = play
         ad = rig.animation_data or rig.animation_data_create()

@@ -182,6 +182,12 @@ class _Stage:
         self.marks: dict[str, str] = {}
         self.position: dict[str, np.ndarray] = {}
         self.elements: list[dict] = []
+        self.sides: dict[str, float] = {}          # sided place key -> the side last used
+        for name in (t.name for c in parsed.characters for a in c.actions for t in a.targets
+                     if not t.is_character):
+            found = self.lexicon.find_place(name)   # start spots are placed before the
+            if found is not None and found[1] is not None:   # story: its sides said so far
+                self.sides.setdefault(found[0].key, found[1])
         self._free = iter([(x, y) for y in (9.0, 3.0, 6.0, 11.0) for x in (-3.5, 3.5, 0.0)])
 
     def place(self, name: str, near: np.ndarray, sentence: int) -> np.ndarray:
@@ -196,8 +202,14 @@ class _Stage:
             found = self.lexicon.find_place(key)
             if found is not None:
                 court_place, side = found
-                if side is None and court_place.sided:
+                other = bool({"other", "opposite"} & set(key.split()))
+                if side is None and court_place.sided and other:
+                    # "the other wing": opposite the one the script used last
+                    side = -self.sides.get(court_place.key, self._side(court_place, near))
+                elif side is None and court_place.sided:
                     side = self._side(court_place, near)
+                if court_place.sided:
+                    self.sides[court_place.key] = side or 1.0
                 point = court_place.point(side or 1.0)
         if point is None:
             point = next(self._free, (0.0, 6.0))
@@ -314,7 +326,26 @@ def stage_script(parsed: ParsedScript, mapper: VerbMapper,
     """The diagram for a parsed script (see the module docstring)."""
     labels = labels if labels is not None else choose_labels(parsed, mapper)
     stage = _Stage(parsed, scene or {})
-    # Teams: defenders by id (D1) or by role (guards someone, is screened or pushed).
+    _assign_teams(stage, parsed, labels)
+    _start_spots(stage, parsed)
+    players = [{"id": _player_id(c.name), "team": stage.teams[c.name],
+                "at": [round(float(v), 3) for v in stage.position[c.name]]}
+               for c in parsed.characters]
+    for p, c in zip(players, parsed.characters):
+        if c.name in stage.marks:
+            p["marks"] = _player_id(stage.marks[c.name])
+    choices, steps = _stage_actions(stage, parsed, labels)
+    _mark_with_ball_stretches(steps, stage.elements)
+    stage.problems += _rebound_problems(parsed, steps, stage.elements)
+    diagram = {"format": "motion-grammar/diagram@1", "name": name, "court": "fiba-half",
+               "players": players, "elements": stage.elements}
+    return Staging(diagram, choices, steps, stage.problems, stage.places,
+                   "basketball" if is_basketball(parsed) else "everyday")
+
+
+def _assign_teams(stage: _Stage, parsed: ParsedScript, labels: Mapping) -> None:
+    """Teams: defenders by id (D1) or by role (guards someone, is screened or pushed), and
+    whom each defender marks."""
     for character in parsed.characters:
         team = stage.lexicon.roles.get(character.name.lower(), "offense")
         if re.match(r"^D\d", character.name):
@@ -330,11 +361,15 @@ def stage_script(parsed: ParsedScript, mapper: VerbMapper,
                 stage.marks.setdefault(who, action.object)
             else:
                 stage.teams[action.object] = "defense"
-    # Start spots: named in the scene, else standard offensive spots, defenders beside marks.
+
+
+def _start_spots(stage: _Stage, parsed: ParsedScript) -> None:
+    """Start spots: named in the scene, where the script first places a character, else
+    standard offensive spots, defenders between their mark and the rim."""
     spots = iter(OFFENSE_SPOTS)
     for character in parsed.characters:
         key = canonical_place(character.name)
-        first = _start_place(character.actions)
+        first = _start_place(character.actions) or _placed_by_others(parsed, character.name)
         if key in stage.scene:
             stage.position[character.name] = np.asarray(stage.scene[key], float)
         elif first is not None:       # "passes to A2 at the right elbow": A2 stands there
@@ -343,32 +378,34 @@ def stage_script(parsed: ParsedScript, mapper: VerbMapper,
         elif stage.teams[character.name] == "offense":
             stage.position[character.name] = np.asarray(next(spots, (0.0, 9.0)), float)
     for character in parsed.characters:
-        if character.name in stage.position:
-            continue
-        partner = "A" + character.name[1:] if re.match(r"^D\d", character.name) else None
-        mark = stage.marks.get(character.name) or (
-            partner if partner in stage.position else None) or next(
-            (c.name for c in parsed.characters if stage.teams[c.name] == "offense"), None)
-        at = stage.position.get(mark, np.array([0.0, 6.0]))
-        toward_rim = -at / max(np.linalg.norm(at), 1e-6)
-        # two defenders on one player ("D3 and D4 trap him") stand side by side
-        sharing = sum(1 for d, m in stage.marks.items() if m == mark and d in stage.position
-                      and d != character.name)
-        side = np.array([-toward_rim[1], toward_rim[0]]) * 0.9 * (1 if sharing % 2 else -1) \
-            * bool(sharing or sum(m == mark for m in stage.marks.values()) > 1)
-        stage.position[character.name] = at + 1.2 * toward_rim + side
+        if character.name not in stage.position:
+            stage.position[character.name] = _defender_spot(stage, parsed, character.name)
     _spread(stage, [c.name for c in parsed.characters])
-    players = [{"id": _player_id(c.name), "team": stage.teams[c.name],
-                "at": [round(float(v), 3) for v in stage.position[c.name]]}
-               for c in parsed.characters]
-    for p, c in zip(players, parsed.characters):
-        if c.name in stage.marks:
-            p["marks"] = _player_id(stage.marks[c.name])
-    # Elements in script order (sentence, then the reader's order within it).
+
+
+def _defender_spot(stage: _Stage, parsed: ParsedScript, name: str) -> np.ndarray:
+    """Between the marked player (``Dk`` marks ``Ak``, else the first offensive player) and
+    the rim; two defenders on one player ("D3 and D4 trap him") side by side."""
+    partner = "A" + name[1:] if re.match(r"^D\d", name) else None
+    mark = stage.marks.get(name) or (partner if partner in stage.position else None) or next(
+        (c.name for c in parsed.characters if stage.teams[c.name] == "offense"), None)
+    at = stage.position.get(mark, np.array([0.0, 6.0]))
+    toward_rim = -at / max(np.linalg.norm(at), 1e-6)
+    sharing = sum(1 for d, m in stage.marks.items() if m == mark and d in stage.position
+                  and d != name)
+    side = np.array([-toward_rim[1], toward_rim[0]]) * 0.9 * (1 if sharing % 2 else -1) \
+        * bool(sharing or sum(m == mark for m in stage.marks.values()) > 1)
+    return at + 1.2 * toward_rim + side
+
+
+def _stage_actions(stage: _Stage, parsed: ParsedScript,
+                   labels: Mapping) -> tuple[list[dict], list[dict]]:
+    """Elements in script order (sentence, then the reader's order within it): per action
+    its choice (verb, label, P) and its step (what was staged from which words)."""
     timeline = sorted(((a.sentence, a.order, c.name, k) for c in parsed.characters
                        for k, a in enumerate(c.actions) if not a.passive))
     choices, steps = [], []
-    for sentence, _order, who, k in timeline:
+    for i, (sentence, _order, who, k) in enumerate(timeline):
         action = parsed.character(who).actions[k]
         label, p, post, allowed_labels = labels[(who, k)]
         choices.append({"character": who, "verb": action.phrase, "label": label,
@@ -377,7 +414,8 @@ def stage_script(parsed: ParsedScript, mapper: VerbMapper,
             move = _move_to(stage, mover, target, sentence)
             if move is not None:       # "at the top of the key she passes": she goes there
                 stage.elements.append(move)
-        element = _element_for(stage, who, action, label)
+        ahead = _next_place(parsed, timeline[i + 1:], who) if label in MOVE_LABELS else None
+        element = _element_for(stage, who, action, label, ahead)
         if element is not None:
             stage.elements.append(element)
         place = next((stage.places[t.name] for t in action.targets
@@ -392,10 +430,66 @@ def stage_script(parsed: ParsedScript, mapper: VerbMapper,
                       "at": [round(float(v), 3) for v in stage.position[who]],
                       "object_at": [round(float(v), 3) for v in stage.position[action.object]]
                       if action.object in stage.position else None})
-    diagram = {"format": "motion-grammar/diagram@1", "name": name, "court": "fiba-half",
-               "players": players, "elements": stage.elements}
-    return Staging(diagram, choices, steps, stage.problems, stage.places,
-                   "basketball" if is_basketball(parsed) else "everyday")
+    return choices, steps
+
+
+def _next_place(parsed: ParsedScript, later: list[tuple], who: str) -> Target | None:
+    """The place where the script next puts ``who``: its own next action's ("... and
+    shoots from the corner", a catch "on the left wing") or one done on it ("trap him at
+    half court"); None when its next own action goes somewhere by itself."""
+    for _sentence, _order, name, k in later:
+        action = parsed.character(name).actions[k]
+        if name != who and action.object != who:
+            continue
+        if name == who and any(t.prep in PATH_PREPS for t in action.targets):
+            return None
+        side = action
+        if name != who:     # the receiver's catch "on the left wing", not the passer's place
+            side = next((a for a in parsed.character(who).actions if a.passive
+                         and a.sentence == action.sentence and a.token == action.token),
+                        action)
+        here = next((t for t in side.targets if t.prep in START_PREPS
+                     and not t.is_character), None)
+        if here is not None:
+            return here
+    return None
+
+
+def _mark_with_ball_stretches(steps: list[dict], elements: list[dict]) -> None:
+    """A pivot or pump fake with the ball happens before the holder's next pass or shot:
+    ``before_element`` is that element (None: at the end of the player's part), where
+    ``factors.WithBallFactor`` asks the sampler for the terminal."""
+    for k, step in enumerate(steps):
+        if step["motion"] not in WITH_BALL_LABELS:
+            continue
+        step["before_element"] = next(
+            (s["element"] for s in steps[k + 1:] if s["player"] == step["player"]
+             and s.get("element") is not None
+             and (elements[s["element"]]["type"] == "shoot"
+                  or elements[s["element"]].get("from") == step["player"])), None)
+
+
+REBOUND_HINT = ("the diagram cannot say it yet: a shot ends the ball (one holder at a time) "
+                "and no element catches a free ball; end the script with the shot, or start "
+                "a new script with the rebounder holding the ball")
+
+
+def _rebound_problems(parsed: ParsedScript, steps: list[dict],
+                      elements: list[dict]) -> list[Problem]:
+    """A reception no pass explains after a shot ("takes a shot ..., but the center grabs
+    the rebound") is a rebound: the ball is free after the shot and the rebounder catches
+    it. The diagram's one-holder check has no free ball (a shot ends it), so the play is
+    refused; this says why in the script's words instead of "two ball holders"."""
+    out, shot = [], False
+    for step in steps:
+        element = elements[step["element"]] if step.get("element") is not None else None
+        action = parsed.character(step["character"]).actions[step["key"][1]]
+        if shot and action.receives and step["motion"] in STILL_LABELS:
+            out.append(script_problem(
+                step["sentence"], step["word"], f"{step['character']}'s rebound after the "
+                "shot cannot be staged", hint=REBOUND_HINT, severity="error"))
+        shot = shot or (element is not None and element["type"] == "shoot")
+    return out
 
 
 START_PREPS = frozenset({"at", "on", "in", "from"})
@@ -411,6 +505,24 @@ def _start_place(actions: list[ScriptAction]) -> Target | None:
                      and not t.is_character), None)
         if here is not None:
             return here
+    return None
+
+
+def _placed_by_others(parsed: ParsedScript, name: str) -> Target | None:
+    """Where another character's action says ``name`` stands: "runs back to Leo at the
+    right elbow", "D1 and D2 trap him at half court" (a place beside the character the
+    action goes to or is done on), unless ``name``'s own actions go somewhere first."""
+    if any(t.prep in PATH_PREPS for a in parsed.character(name).actions for t in a.targets):
+        return None
+    for character in parsed.characters:
+        for action in character.actions:
+            if character.name == name or action.passive or (action.object != name and not any(
+                    t.is_character and t.name == name for t in action.targets)):
+                continue
+            here = next((t for t in action.targets if t.prep in START_PREPS
+                         and not t.is_character), None)
+            if here is not None:
+                return here
     return None
 
 
@@ -445,7 +557,8 @@ def _move_to(stage: _Stage, who: str, target: Target, sentence: int) -> dict | N
     if np.linalg.norm(end - here) <= REACH_DISTANCE:
         return None
     stage.position[who] = end
-    return {"type": "move", "player": _player_id(who), "path": _path(here, end)}
+    return {"type": "move", "player": _player_id(who), "path": _path_around(stage, who, here,
+                                                                             end)}
 
 
 def _screen_for(stage: _Stage, who: str, action: ScriptAction) -> dict | None:
@@ -518,6 +631,39 @@ def _path(start: np.ndarray, end: np.ndarray) -> list[list[float]]:
     return [[round(float(v), 3) for v in pt] for pt in (start, mid, end)]
 
 
+CLEARANCE = 1.2          # metres a moving player keeps from where the others stand
+MAX_BEND = 3.0           # metres the middle of a path may go aside
+
+
+def _path_around(stage: _Stage, who: str, start: np.ndarray,
+                 end: np.ndarray) -> list[list[float]]:
+    """A move's path bent around the players standing on its straight line ("A2 cuts to
+    the basket" past the screened defender between A2 and the rim): the middle point goes
+    aside, on the side of the line the nearest such player is not on, far enough to clear
+    it."""
+    gap = end - start
+    length = float(np.linalg.norm(gap))
+    if length < 1e-6:
+        return _path(start, end)
+    along, normal = gap / length, np.array([-gap[1], gap[0]]) / length
+    bend, sign = 0.0, 1.0
+    for name, at in stage.position.items():
+        u = float(np.dot(at - start, along))
+        # a defender the script has on this player goes with it ("D3 and D4 trap him")
+        if name == who or stage.marks.get(name) == who or not 0.3 <= u <= length - 0.3 or \
+                np.linalg.norm(at - end) < CLEARANCE:
+            continue
+        side = float(np.dot(at - start, normal))
+        # the path through the bent middle point is aside by bend * u / (length / 2) there
+        need = (CLEARANCE - abs(side)) * (length / 2) / min(u, length - u)
+        if abs(side) < CLEARANCE and need > bend:
+            bend, sign = need, (1.0 if side >= 0 else -1.0)
+    if bend == 0.0:
+        return _path(start, end)
+    mid = (start + end) / 2 - normal * sign * min(bend, MAX_BEND)
+    return [[round(float(v), 3) for v in pt] for pt in (start, mid, end)]
+
+
 def _forward(stage: _Stage, who: str, length: float) -> np.ndarray:
     here = stage.position[who]
     direction = -here / max(np.linalg.norm(here), 1e-6)          # toward the rim
@@ -525,17 +671,23 @@ def _forward(stage: _Stage, who: str, length: float) -> np.ndarray:
     return end
 
 
-def _element_for(stage: _Stage, who: str, action: ScriptAction, label: str) -> dict | None:
+def _element_for(stage: _Stage, who: str, action: ScriptAction, label: str,
+                 ahead: Target | None = None) -> dict | None:
+    """The element acting one action (None: nothing drawn); ``ahead`` is where the script
+    next places a character that moves without a place ("brings the ball up ... D1 and D2
+    trap him at half court": up to half court)."""
     pid = _player_id(who)
     here = stage.position[who]
     if label in MOVE_LABELS:
         end = _target(stage, who, action)
+        if end is None and ahead is not None:
+            end = stage.place(ahead.name, here, action.sentence)
         if end is None:
             end = _forward(stage, who, STEP_LENGTH)
         if np.linalg.norm(end - here) < 0.5:
             return None
         stage.position[who] = end
-        return {"type": "move", "player": pid, "path": _path(here, end)}
+        return {"type": "move", "player": pid, "path": _path_around(stage, who, here, end)}
     if label == "pass" and action.object:
         return {"type": "pass", "from": pid, "to": _player_id(action.object)}
     if label in SHOT_LABELS:
@@ -554,9 +706,14 @@ def _element_for(stage: _Stage, who: str, action: ScriptAction, label: str) -> d
     if label in WITH_BALL_LABELS:
         return None     # a pivot or pump fake with the ball: the grammar's, no element
     if label in FEINT_LABELS:
-        end = _target(stage, who, action)
-        if end is None:
+        # a feint is a step or two toward where it points ("fakes toward the basket"), not
+        # a run there: the player comes back or goes on with the next element
+        toward = _target(stage, who, action)
+        if toward is None or np.linalg.norm(toward - here) < 0.5:
             end = _forward(stage, who, FEINT_LENGTH)
+        else:
+            gap = toward - here
+            end = here + gap * min(1.0, FEINT_LENGTH / float(np.linalg.norm(gap)))
         stage.position[who] = end
         return {"type": "feint", "player": pid, "path": _path(here, end)}
     return None

@@ -85,15 +85,47 @@ def _evaluated_heads(obj, frames) -> np.ndarray:
     return out, names
 
 
+def _keyed_bones(action) -> set[str]:
+    out = set()
+    for layer in action.layers:
+        for strip in layer.strips:
+            for bag in strip.channelbags:
+                out |= {fc.data_path.split('"')[1] for fc in bag.fcurves
+                        if fc.data_path.startswith("pose.bones")}
+    return out
+
+
+def _evaluated_result(obj, res, frames):
+    """``res`` with the heads and rotations of its bones as Blender evaluates ``obj``."""
+    import dataclasses
+    scene = bpy.context.scene
+    index = {b.name: k for k, b in enumerate(obj.pose.bones)}
+    pick = [index[n] for n in res.rig.bones]
+    m = np.array(obj.matrix_world)
+    rot = m[:3, :3] / np.cbrt(abs(np.linalg.det(m[:3, :3])))
+    heads = np.empty((len(frames), len(pick), 3))
+    world = np.empty((len(frames), len(pick), 3, 3))
+    n = len(obj.pose.bones)
+    for i, f in enumerate(frames):
+        scene.frame_set(int(f))
+        ev = obj.evaluated_get(bpy.context.evaluated_depsgraph_get())
+        buf = np.empty(n * 16, dtype=np.float32)
+        ev.pose.bones.foreach_get("matrix", buf)
+        mats = buf.reshape(n, 4, 4).transpose(0, 2, 1)[pick].astype(np.float64)
+        heads[i] = mats[:, :3, 3] @ m[:3, :3].T + m[:3, 3]
+        world[i] = np.einsum("ij,bjk->bik", rot, mats[:, :3, :3])
+    return dataclasses.replace(res, heads=heads, world=world)
+
+
 def _retarget(mg, library, plan, scene, copies):
     """The engine's retarget of the same players onto the copies (for the checks)."""
     eng = mg("motion_grammar_addon.retarget.play")
     rt = mg("blender_io.retarget")
     evaluate = mg("motion_grammar_addon.scene.evaluate")
-    poses = eng.scene_poses(plan, library)
-    rigs = {pid: rt.target_rig(obj) for pid, obj in copies.items()}
-    ball = evaluate.evaluate_plan(plan, library).ball
-    return eng.retarget_play(poses, rigs, ball=ball), poses
+    scene_motion = evaluate.evaluate_plan(plan, library)
+    poses = eng.scene_poses(scene_motion)
+    rigs = {pid: rt.solve_rig(obj) for pid, obj in copies.items()}
+    return eng.retarget_play(poses, rigs, ball=scene_motion.ball), poses
 
 
 def _copies(plan):
@@ -128,9 +160,26 @@ def test_play_on_rig(mg, library, plan, which, rigify_file, shared_mocap):
     for pid, obj in copies.items():
         res = out.results[pid]
         got, names = _evaluated_heads(obj, [1 + f for f in frames])
-        want = res.heads[frames][:, [res.rig.index(n) for n in names]]
-        assert np.abs(got - want).max() < 1e-3, (pid, np.abs(got - want).max())
+        # every solved bone; on the Rigify rig (driven through its controls, the face and
+        # fingers following the head and hands by the rig's own constraints) the body's
+        keep = [k for k, n in enumerate(names) if n in res.rig.bones
+                and (which != "rigify" or res.rig.index(n) in res.roles.values())]
+        want = res.heads[frames][:, [res.rig.index(names[k]) for k in keep]]
+        assert np.abs(got[:, keep] - want).max() < 1e-3, (pid, np.abs(got[:, keep] - want).max())
         src = out.sources[pid]
+        if which == "rigify":
+            # the generated rig is driven through its FK controls (IK/FK switched to FK),
+            # constraints live: measure through the deform bones Blender evaluates
+            assert res.rig.bones == [b for b in res.rig.bones if b.startswith("DEF-")
+                                     or b == "root"]
+            keyed = _keyed_bones(obj.animation_data.action)
+            assert {"torso", "upper_arm_fk.L", "forearm_fk.R", "thigh_fk.L", "shin_fk.R",
+                    "head"} <= keyed and not any(b.startswith("DEF-") for b in keyed)
+            assert obj.pose.bones["upper_arm_parent.L"]["IK_FK"] == 1.0
+            template = bpy.data.objects[obj["mg_character_source"]]
+            assert [c.mute for pb in obj.pose.bones for c in pb.constraints] == \
+                [c.mute for pb in template.pose.bones for c in pb.constraints]   # as generated
+            res = _evaluated_result(obj, res, range(1, plan["frame_count"] + 1))
         free, locked = metrics.direction_errors(src, out.source_names, res)
         assert np.median(free) <= 1.0 and np.percentile(free, 95) <= 3.0 or which == "cmu" \
             and np.median(free) <= 1.0, (which, pid, np.median(free), np.percentile(free, 95))
@@ -166,6 +215,16 @@ def test_update_keeps_characters(mg, library, plan):
     again = {pid: o.name for pid, o in _copies(plan).items()}
     offense = {p["id"] for p in plan["players"] if p["team"] == "offense"}
     assert set(first) == set(again) == offense
+    # a re-synthesised plan of the same play (the defender elsewhere) keeps the characters
+    import copy
+    other = copy.deepcopy(plan)
+    d1 = next(p for p in other["players"] if p["id"] == "D1")
+    for c in d1["clips"]:
+        c["x"] += 0.6
+    for row in d1["root_path"]:
+        row[0] += 0.6
+    play.build_play(other, library, scene, frame_camera=False)
+    assert set(_copies(other)) == offense
     assert len([o for o in bpy.data.objects if o.get("mg_character_source")]) == len(offense)
     # the defender is still the add-on's own mannequin with its NLA track
     coll = bpy.data.collections[f"Play: {plan_name(plan)}"]
@@ -185,28 +244,37 @@ def _validate(path: Path) -> dict:
     return json.loads(res.stdout.splitlines()[-1])
 
 
-def _reimported_heads(path: Path, fmt: str, frames, names_by_player):
+def _take_actions(play: str, players) -> dict[str, list]:
+    """player -> the imported actions of its own take or animation (``<play>|<player>``)."""
+    return {pid: [a for a in bpy.data.actions if f"{play}|{pid}" in a.name] for pid in players}
+
+
+def _reimported_heads(path: Path, fmt: str, frames, names_by_player, play: str):
+    """Per player the deform joints of its re-imported armature playing its own take."""
     bpy.ops.wm.read_homefile(use_empty=True)
     bpy.context.scene.render.fps = 30
     if fmt == "glb":
         bpy.ops.import_scene.gltf(filepath=str(path))
     else:
-        # FBX keys sit at their Blender frames; the importer's default adds one frame
-        bpy.ops.import_scene.fbx(filepath=str(path), anim_offset=0.0)
+        # takes start at time 0; the importer's default offset puts them back at frame 1
+        bpy.ops.import_scene.fbx(filepath=str(path))
     arms = [o for o in bpy.data.objects if o.type == 'ARMATURE']
+    takes = _take_actions(play, names_by_player)
     out = {}
     for obj in arms:
-        ad = obj.animation_data
-        if ad is not None and ad.action is None:
-            strips = [s for t in ad.nla_tracks for s in t.strips]
-            if strips:
-                ad.action = strips[0].action
-                ad.action_slot = strips[0].action_slot
         bones = {b.name for b in obj.data.bones}
         pid = next((p for p, names in names_by_player.items() if set(names) <= bones
                     and p in obj.name), None)
         if pid is None:
             continue
+        mine = [a for a in takes[pid] if fmt == "glb" or a.name.startswith(obj.name + "|")]
+        assert mine, (fmt, obj.name, [a.name for a in bpy.data.actions][:20])
+        ad = obj.animation_data or obj.animation_data_create()
+        for t in ad.nla_tracks:
+            t.mute = True
+        ad.action = mine[0]
+        if mine[0].slots:
+            ad.action_slot = mine[0].slots[0]
         heads = {}
         for f in frames:
             bpy.context.scene.frame_set(int(f))
@@ -239,14 +307,39 @@ def test_export_reimport(mg, library, plan, which, rigify_file, shared_mocap, tm
     assert report["errors"] == 0, report
     assert report["animations"] == len(copies)
     for fmt, path in files.items():
-        got, arms = _reimported_heads(path, fmt, frames, names)
+        got, arms = _reimported_heads(path, fmt, frames, names, play.play)
         assert set(got) == set(copies), (fmt, [a.name for a in arms])
         for pid in copies:
             worst = max(np.abs(got[pid][f] - baked[pid][f]).max() for f in frames)
             assert worst < 1e-3, (fmt, pid, worst)
+        # one animation (glTF) / take (FBX) per player, each named after its action
+        takes = {a.name.split("|", 1)[1] if fmt == "fbx" else a.name for a in bpy.data.actions}
+        assert {f"{play.play}|{pid}" for pid in copies} <= takes
+        assert len({t for t in takes if t.startswith(f"{play.play}|")}) == len(copies), takes
+
+
+@pytest.mark.parametrize("fmt", ["glb", "fbx"])
+def test_export_per_player_files(mg, library, plan, fmt, tmp_path):
+    """One file per player, each with that player's rig and its one animation or take."""
+    rt = mg("blender_io.retarget")
+    export = mg("blender_io.export")
+    scene = bpy.context.scene
+    rt.assign(scene, "offense", rt.CharacterSource(
+        object=rs.named_armature("Mannequin", "unreal", scale=1.1, seed=4).name))
+    play = mg("blender_io.play").build_play(plan, library, scene, frame_camera=False)
+    players = [p["id"] for p in plan["players"]]
+    files = export.export_play(play.play, tmp_path / f"play.{fmt}", fmt, scene, per_player=True)
+    assert sorted(f.name for f in files) == sorted(f"play_{pid}.{fmt}" for pid in players)
+    for pid, path in zip(sorted(players), sorted(files)):
+        bpy.ops.wm.read_homefile(use_empty=True)
         if fmt == "glb":
-            actions = {a.name for a in bpy.data.actions}
-            assert len(actions) >= len(copies)
+            bpy.ops.import_scene.gltf(filepath=str(path))
+        else:
+            bpy.ops.import_scene.fbx(filepath=str(path))
+        arms = [o for o in bpy.data.objects if o.type == 'ARMATURE']
+        assert len(arms) == 1 and pid in arms[0].name, [a.name for a in arms]
+        names = {a.name.split("|", 1)[1] if fmt == "fbx" else a.name for a in bpy.data.actions}
+        assert len(names) == 1 and pid in next(iter(names)), names
 
 
 def test_unmappable_rig_changes_nothing(mg, library, plan):
@@ -377,3 +470,53 @@ def test_character_from_fbx_and_glb_file(mg, library, plan, fmt, tmp_path):
         assert np.abs(got - want).max() < 1e-3
         free, _ = metrics.direction_errors(out.sources[pid], out.source_names, res)
         assert np.median(free) <= 1.0 and np.percentile(free, 95) <= 3.0
+
+
+def test_keep_nla_strips_option_survives_update(mg, library, plan):
+    """Keep NLA Strips: one strip per player instead of the active action; the choice and the
+    assignment survive a rebuild (Update); switching back gives the action again."""
+    rt = mg("blender_io.retarget")
+    scene = bpy.context.scene
+    play = mg("blender_io.play")
+    play.build_play(plan, library, scene, frame_camera=False)
+    guy = rs.named_armature("MixamoGuy", "mixamo", seed=2)
+    assert bpy.ops.motion_grammar.character_assign(target="offense", source='SCENE',
+                                                   object_name=guy.name) == {'FINISHED'}
+    assert bpy.ops.motion_grammar.character_strips(keep=True) == {'FINISHED'}
+    for rebuild in range(2):               # the operator's rebuild, then an Update
+        copies = _copies(plan)
+        assert set(copies) == {p["id"] for p in plan["players"] if p["team"] == "offense"}
+        for pid, obj in copies.items():
+            ad = obj.animation_data
+            strips = [s for t in ad.nla_tracks for s in t.strips]
+            assert ad.action is None and len(strips) == 1
+            assert strips[0].action.name == f"{plan_name(plan)}|{pid}"
+            assert strips[0].action_slot is not None
+        play.build_play(plan, library, scene, frame_camera=False)
+    assert rt.keep_strips(scene)
+    assert bpy.ops.motion_grammar.character_strips(keep=False) == {'FINISHED'}
+    for pid, obj in _copies(plan).items():
+        assert obj.animation_data.action.name == f"{plan_name(plan)}|{pid}"
+        assert not obj.animation_data.nla_tracks
+
+
+def test_assigning_a_character_is_one_undo_step(mg, library, plan):
+    """Headless bpy runs undo (measured on 4.5 and 5.0: ``ed.undo_push`` and ``ed.undo``
+    work in background mode): one undo after Assign Character restores the play as it was."""
+    rt = mg("blender_io.retarget")
+    scene = bpy.context.scene
+    mg("blender_io.play").build_play(plan, library, scene, frame_camera=False)
+    guy = rs.named_armature("MixamoGuy", "mixamo", seed=2)
+    bpy.ops.ed.undo_push(message="before assigning")
+    before = sorted(o.name for o in bpy.data.objects)
+    # as a button press does: the operator pushes its one undo step ('EXEC_DEFAULT', undo)
+    assert bpy.ops.motion_grammar.character_assign('EXEC_DEFAULT', True, target="*",
+                                                   source='SCENE',
+                                                   object_name=guy.name) == {'FINISHED'}
+    assert len(_copies(plan)) == len(plan["players"])
+    assert bpy.ops.ed.undo() == {'FINISHED'}
+    scene = bpy.context.scene                      # undo reloads the data: fresh references
+    assert sorted(o.name for o in bpy.data.objects) == before
+    assert rt.assignments(scene) == {} and not _copies(plan)
+    assert bpy.ops.ed.redo() == {'FINISHED'}
+    assert len(_copies(plan)) == len(plan["players"])
