@@ -122,6 +122,17 @@ class SegmentFactor:
             dev = float(dist.mean()) if dist.size else 0.0
             energy = (rule(end, w.c_pos, tol.path_end, w.barrier)
                       + rule(dev, w.c_path, tol.path_deviation, w.barrier))
+            # moves drawn one after another are one segment: the end of each earlier one
+            # must be reached too (its closest approach), or the player cuts the corner
+            for mid in seg.elements[:-1]:
+                point = ctx.problem.element_end.get(mid)
+                if point is None or not pos.shape[0]:
+                    continue
+                miss = float(np.hypot(pos[:, 0] - point[0], pos[:, 1] - point[1]).min())
+                energy += rule(miss, w.c_pos, tol.path_end, w.barrier)
+                rep.check(miss > tol.path_end, lambda mid=mid, miss=miss: Violation(
+                    "path_end", spec.id, mid, None, miss, tol.path_end, "m",
+                    "closest approach to where this drawn path ends (the next one goes on)"))
             rep.check(end > tol.path_end, lambda: Violation(
                 "path_end", spec.id, el, b, end, tol.path_end, "m",
                 "root where the drawn path ends"))
