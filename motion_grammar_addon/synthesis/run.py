@@ -22,7 +22,6 @@ import numpy as np
 from ..errors import SynthesisError
 from ..cancel import CancelToken
 from ..scene.evaluate import SceneMotion, evaluate_plan
-from ..scene.poses import player_motions
 from .check import check_plan
 from .features import LibraryFeatures
 from .mcmc import Chain, SceneEval, fill_clips, list_terminals
@@ -418,11 +417,11 @@ def trim_to_scene(ctx, grammar, players: list, frame_count: int) -> list:
 
 def finished_plan(ctx, grammar, library, players: list, final, *, seed: int,
                   library_ref: str) -> tuple[dict, SceneMotion, list[dict]]:
-    """The plan of the chosen scene (``final``: its evaluated factors), evaluated once into
-    the ``SceneMotion`` the Blender side writes (every player's stitched, foot-locked motion
-    and the ball path on them, from the plan's unrounded twin: the poses the sampler timed
-    the passes on), and its violations table: the sampler's rules plus what the finished
-    plan shows frame by frame (``check_plan``: players moving, the ball's path), the
+    """The plan of the chosen scene (``final``: its evaluated factors), its ``SceneMotion``
+    that the Blender side writes (every player's stitched, foot-locked motion from the
+    plan's rounded rows; the ball path from the plan's unrounded twin: the poses the
+    sampler timed the passes on), and its violations table: the sampler's rules plus what
+    the finished plan shows frame by frame (``check_plan``: players moving, the ball's path), the
     numbers a user sees, which decide ``feasible``."""
     problem, feats = ctx.problem, ctx.features
     table = [v.to_json() for v in final.report()]
@@ -436,8 +435,11 @@ def finished_plan(ctx, grammar, library, players: list, final, *, seed: int,
                       weights=ctx.weights.to_dict(), tolerances=ctx.tol.to_dict(), **common)
     exact = build_plan(problem, feats, players, terms={}, neg_log_p=0.0, violations=[],
                        feasible=False, weights={}, tolerances={}, exact=True, **common)
-    scene = evaluate_plan(plan, library, players=player_motions(exact, library))
-    scene.ball = set_ball(plan, scene.ball)
+    set_ball(plan, evaluate_plan(exact, library).ball)
+    # The poses once more, from the rounded rows the plan file holds: what a reader of the
+    # file (``batch_render --plan``, a farm re-render) evaluates, so a render of the saved
+    # plan is the render of this synthesis to the pixel. The ball is the plan's own rows.
+    scene = evaluate_plan(plan, library)
     seen = {(v["rule"], v["player"]) for v in table}
     table = table + [v for v in check_plan(plan, ctx.tol)
                      if (v["rule"], v["player"]) not in seen]
