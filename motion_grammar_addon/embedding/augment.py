@@ -12,27 +12,15 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..library.mirror import MIRROR_TERMINAL, twin_by_name
 from ..motion import Skeleton
-
-MIRROR_TERMINAL = {"pivot_left": "pivot_right", "pivot_right": "pivot_left"}
-SIDES = (("Left", "Right"), ("left", "right"), ("L_", "R_"), ("l_", "r_"))
-
-
-def _twin(name: str) -> str:
-    for a, b in SIDES:
-        if a in name:
-            return name.replace(a, b)
-        if b in name:
-            return name.replace(b, a)
-    return name
 
 
 def twin_joints(skeleton: Skeleton) -> np.ndarray | None:
     """Index of every joint's left/right twin by name (itself on the midline), or None when
     a side has no twin or the names carry no sides."""
-    index = {n: j for j, n in enumerate(skeleton.names)}
-    perm = np.array([index.get(_twin(n), -1) for n in skeleton.names])
-    if np.any(perm < 0) or np.all(perm == np.arange(len(perm))):
+    perm = twin_by_name(skeleton)
+    if perm is None or np.all(perm == np.arange(len(perm))):
         return None
     return perm
 

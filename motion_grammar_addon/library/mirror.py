@@ -23,8 +23,11 @@ _REFLECT = np.array([1.0, -1.0, 1.0])
 _REFLECT_QUAT = np.array([1.0, -1.0, 1.0, -1.0])
 
 
+SIDE_WORDS = (("Left", "Right"), ("left", "right"), ("L_", "R_"), ("l_", "r_"))
+
+
 def _swap_side(name: str) -> str:
-    for a, b in (("Left", "Right"), ("left", "right"), ("L_", "R_"), ("l_", "r_")):
+    for a, b in SIDE_WORDS:
         if a in name:
             return name.replace(a, b)
         if b in name:
@@ -32,11 +35,18 @@ def _swap_side(name: str) -> str:
     return name
 
 
-def mirror_joint_map(skeleton: Skeleton) -> np.ndarray | None:
-    """Index of each joint's mirror joint, or None when the rig is not left-right symmetric."""
+def twin_by_name(skeleton: Skeleton) -> np.ndarray | None:
+    """Index of every joint's left/right twin by name (itself on the midline), or None when
+    a side has no twin. Names only: the rest pose is not looked at."""
     index = {n: j for j, n in enumerate(skeleton.names)}
     perm = np.array([index.get(_swap_side(n), -1) for n in skeleton.names])
-    if np.any(perm < 0):
+    return None if np.any(perm < 0) else perm
+
+
+def mirror_joint_map(skeleton: Skeleton) -> np.ndarray | None:
+    """Index of each joint's mirror joint, or None when the rig is not left-right symmetric."""
+    perm = twin_by_name(skeleton)
+    if perm is None:
         return None
     mirrored = skeleton.offsets[perm[1:]] * _REFLECT
     if np.abs(mirrored - skeleton.offsets[1:]).max() > SYMMETRY_TOLERANCE_M:
