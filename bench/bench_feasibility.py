@@ -49,9 +49,11 @@ def worker(root: str) -> None:
     grammar = load_grammar("basketball")
     for line in sys.stdin:
         job = json.loads(line)
+        extra = {k: job[k] for k in ("processes", "max_rounds") if k in job}
+        cpu0 = _cpu()
         try:
             res = synthesize(job["play"], library, grammar, seed=job["seed"],
-                             time_limit=job["time_limit"], chains=job["chains"])
+                             time_limit=job["time_limit"], chains=job["chains"], **extra)
         except Exception as exc:          # a diagram the tool refuses counts as a miss
             sys.stdout.write(json.dumps({"feasible": False, "seconds": math.inf,
                                          "neg_log_p": math.inf, "rounds": 0,
@@ -61,11 +63,21 @@ def worker(root: str) -> None:
             continue
         out = {"feasible": res.feasible,
                "seconds": res.stats["sampling_seconds"],
+               "cpu": res.stats.get("sampling_cpu_seconds"),
+               "total_cpu": _cpu() - cpu0,
+               "iterations": res.stats.get("iterations"),
                "neg_log_p": res.neg_log_p,
                "rounds": res.stats.get("rounds"),
                "violations": [f"{v['rule']}:{v['player']}" for v in res.violations]}
         sys.stdout.write(json.dumps(out) + "\n")
         sys.stdout.flush()
+
+
+def _cpu() -> float:
+    """CPU seconds of this process and its joined children (the chain processes)."""
+    import os
+    t = os.times()
+    return t.user + t.system + t.children_user + t.children_system
 
 
 class Worker:

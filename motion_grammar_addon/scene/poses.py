@@ -121,6 +121,17 @@ def clip_headings(skeleton, root: np.ndarray, rot: np.ndarray) -> np.ndarray:
     return heading_angles(skeleton, hips, pairs=[(0, 1)])
 
 
+def library_headings(library) -> dict[int, np.ndarray]:
+    """{clip index: :func:`clip_headings` of the clip at its own length} for every clip, in
+    one forward-kinematics pass over the library rows (the same values, row for row, as
+    clip by clip: every step is per frame): the cache :func:`player_motion` takes."""
+    root = np.asarray(library.root_positions, dtype=np.float64)
+    rot = np.asarray(library.rotations, dtype=np.float64)
+    every = clip_headings(library.skeleton, root,
+                          rot / np.linalg.norm(rot, axis=-1, keepdims=True))
+    return {i: every[c.offset:c.offset + c.length] for i, c in enumerate(library.clips)}
+
+
 def place_clip(skeleton, root: np.ndarray, rot: np.ndarray, x: float, y: float,
                heading: float, headings: np.ndarray | None = None
                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -245,12 +256,14 @@ def player_motion(player: dict, library, frame_count: int,
 
 
 def player_motions(plan: dict, library, stitch: bool = True,
-                   lock_feet_at_seams: bool = True) -> dict[str, PlayerMotion]:
-    """Every player's stitched (and foot-locked) motion, keyed by player id, in plan order."""
+                   lock_feet_at_seams: bool = True, headings: dict | None = None
+                   ) -> dict[str, PlayerMotion]:
+    """Every player's stitched (and foot-locked) motion, keyed by player id, in plan order;
+    ``headings``: the clips' hip headings when the caller keeps them (:func:`library_headings`)."""
     frame_count = int(plan["frame_count"])
     lookup = _clip_lookup(library)
     return {p["id"]: player_motion(p, library, frame_count, lookup, stitch,
-                                   stitch and lock_feet_at_seams)
+                                   stitch and lock_feet_at_seams, headings=headings)
             for p in plan.get("players", [])}
 
 

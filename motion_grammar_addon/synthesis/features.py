@@ -201,8 +201,10 @@ class LibraryFeatures:
         # indices, each clip's hip headings as scene.poses computes them, each clip's own held
         # ball at its event (event_ball; caches filled on use)
         self.clip_lookup = {cid: i for i, cid in enumerate(self.clip_ids)}
-        self.clip_headings: dict[int, np.ndarray] = {}
+        from ..scene.poses import library_headings
+        self.clip_headings = library_headings(library)
         self._event_balls: dict[int, np.ndarray] = {}
+        self.window_balls: dict[tuple, np.ndarray] = {}   # plan.window_ball's cache
         self.advance = advance
         self.length = length
         self.event = event

@@ -91,7 +91,7 @@ class Instance:
         return body[np.minimum(np.maximum(f, 0), body.shape[0] - 1)]
 
 
-def _to_world(place: np.ndarray, local: np.ndarray) -> np.ndarray:
+def to_world(place: np.ndarray, local: np.ndarray) -> np.ndarray:
     """Local poses (m,3) in frames ``place`` (m,3) -> world (m,3)."""
     c, s = np.cos(place[:, 2]), np.sin(place[:, 2])
     out = np.empty_like(local)
@@ -136,13 +136,13 @@ def instantiate(features: LibraryFeatures, clips: np.ndarray, start_pose: np.nda
     lengths = features.length[clips]
     start = np.concatenate(([0], np.cumsum(lengths))).astype(np.int64)
     ev_frame = start[:-1] + features.event[clips]
-    ev_pose = _to_world(place[:-1], features.event_pose[clips])
+    ev_pose = to_world(place[:-1], features.event_pose[clips])
     mid_frame = start[:-1] + (lengths - 1) // 2
-    mid_pose = _to_world(place[:-1], features.mid_pose[clips])
+    mid_pose = to_world(place[:-1], features.mid_pose[clips])
     if with_path and clips.size:
         rows = np.arange(start[-1]) + np.repeat(features.offset[clips] - start[:-1], lengths)
         frame_place = np.repeat(place[:-1], lengths, axis=0)
-        path = _to_world(frame_place, features.path_rows[rows])
+        path = to_world(frame_place, features.path_rows[rows])
     else:
         rows = None
         path = np.asarray(start_pose, dtype=np.float64)[None, :].copy()

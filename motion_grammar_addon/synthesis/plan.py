@@ -83,8 +83,11 @@ def event_ball(features, st, k: int) -> np.ndarray:
     timing and ``synthesis.check`` on the plan see the same distance. The plan's ball is
     evaluated on the unrounded plan (``build_plan(exact=True)``): then a frame no seam and
     no neighbour's hand reaches holds the clip's own ball placed rigidly
-    (``LibraryFeatures.event_ball``), the same number to the last bits, which rounding to
-    the plan's 0.1 mm does not see. Cached on the state (states are never changed)."""
+    (``LibraryFeatures.event_ball``); elsewhere the window's held ball is evaluated in the
+    frame of its first clip (:func:`window_ball`) and placed rigidly the same way. The held
+    ball moves with a rigid motion of the clips it is held on, so both are the plan's row
+    to about 1e-14 m, which rounding to the plan's 0.1 mm does not see. Cached on the state
+    (states are never changed)."""
     key = ("ball", k)
     if key in st.memo:
         return st.memo[key]
@@ -92,20 +95,56 @@ def event_ball(features, st, k: int) -> np.ndarray:
     j0, j1 = event_window(st.inst.start, k, f)
     if j0 == j1 == k:
         local = features.event_ball(int(st.clips[k]))       # f is the clip's event frame
-        x, y, h = st.inst.place[k]
-        c, s = math.cos(h), math.sin(h)
-        ball = (x + c * local[0] - s * local[1], y + s * local[0] + c * local[1], local[2])
     else:
-        from ..scene.ball import held_ball
-        first = int(st.inst.start[j0])
-        count = int(st.inst.start[j1 + 1]) - first
-        entry = {"id": "window",
-                 "clips": clip_rows(features.library.clips, st, range(j0, j1 + 1),
-                                    shift=first, exact=True),
-                 "root_path": root_rows(st.inst.path, first, count, exact=True)}
-        ball = held_ball(features.library, entry, count, [f - first], features.clip_lookup,
-                         features.clip_headings)[0]
+        local = window_ball(features, st.clips[j0:j1 + 1], st.inst.place[j0:j1 + 1], k - j0)
+    x, y, h = st.inst.place[j0]
+    c, s = math.cos(h), math.sin(h)
+    ball = (x + c * local[0] - s * local[1], y + s * local[0] + c * local[1], local[2])
     out = st.memo[key] = np.array([_r(v) for v in ball])
+    return out
+
+
+WINDOW_KEY_DIGITS = 9     # local placements that agree to 1 nm / 1 nrad share a window ball
+WINDOW_CACHE_SIZE = 50_000
+
+
+def window_ball(features, clips: np.ndarray, place: np.ndarray, k: int) -> np.ndarray:
+    """``(3,)``: the held ball at the event of the window's clip ``k`` when the window's
+    ``clips`` are played from the placements ``place`` (n, 3), in the frame of its first
+    placement. Kept across states on ``features`` (``window_balls``), keyed by the clips
+    and their placements relative to the first: a jump that changes a player's earlier
+    clips moves the window rigidly and finds it there (about 70 % of the windows a
+    three-on-three synthesis evaluates), only a changed window is evaluated again."""
+    h0 = float(place[0, 2])
+    c, s = math.cos(h0), math.sin(h0)
+    d = place[:, :2] - place[0, :2]
+    local = np.column_stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1],
+                             place[:, 2] - h0])
+    key = (tuple(int(v) for v in clips), k,
+           tuple(np.round(local, WINDOW_KEY_DIGITS).ravel().tolist()))
+    cache = features.window_balls
+    out = cache.get(key)
+    if out is None:
+        from ..scene.ball import held_ball
+        from .instantiate import to_world
+        lengths = features.length[clips]
+        start = np.concatenate(([0], np.cumsum(lengths))).astype(np.int64)
+        rows = np.arange(start[-1]) + np.repeat(features.offset[clips] - start[:-1], lengths)
+        path = to_world(np.repeat(local, lengths, axis=0), features.path_rows[rows])
+        lib_clips = features.library.clips
+        entry = {"id": "window", "root_path": root_rows(path, 0, int(start[-1]), exact=True),
+                 "clips": [{"clip_id": lib_clips[int(cl)].clip_id,
+                            "terminal": lib_clips[int(cl)].terminal,
+                            "start_frame": int(start[j]), "end_frame": int(start[j + 1]) - 1,
+                            "x": float(local[j, 0]), "y": float(local[j, 1]),
+                            "heading_deg": math.degrees(local[j, 2])}
+                           for j, cl in enumerate(clips)]}
+        f = int(start[k]) + int(features.event[int(clips[k])])
+        out = held_ball(features.library, entry, int(start[-1]), [f], features.clip_lookup,
+                        features.clip_headings)[0]
+        if len(cache) >= WINDOW_CACHE_SIZE:
+            cache.clear()
+        cache[key] = out
     return out
 
 

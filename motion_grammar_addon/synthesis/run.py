@@ -22,6 +22,7 @@ import numpy as np
 from ..errors import SynthesisError
 from ..cancel import CancelToken
 from ..scene.evaluate import SceneMotion, evaluate_plan
+from ..scene.poses import player_motions
 from .check import check_plan
 from .features import LibraryFeatures
 from .mcmc import Chain, SceneEval, fill_clips, list_terminals
@@ -435,11 +436,14 @@ def finished_plan(ctx, grammar, library, players: list, final, *, seed: int,
                       weights=ctx.weights.to_dict(), tolerances=ctx.tol.to_dict(), **common)
     exact = build_plan(problem, feats, players, terms={}, neg_log_p=0.0, violations=[],
                        feasible=False, weights={}, tolerances={}, exact=True, **common)
-    set_ball(plan, evaluate_plan(exact, library).ball)
+    headings = feats.clip_headings
+    set_ball(plan, evaluate_plan(exact, library,
+                                 players=player_motions(exact, library, headings=headings)).ball)
     # The poses once more, from the rounded rows the plan file holds: what a reader of the
     # file (``batch_render --plan``, a farm re-render) evaluates, so a render of the saved
     # plan is the render of this synthesis to the pixel. The ball is the plan's own rows.
-    scene = evaluate_plan(plan, library)
+    scene = evaluate_plan(plan, library,
+                          players=player_motions(plan, library, headings=headings))
     seen = {(v["rule"], v["player"]) for v in table}
     table = table + [v for v in check_plan(plan, ctx.tol)
                      if (v["rule"], v["player"]) not in seen]
