@@ -159,6 +159,10 @@ class SegmentFactor:
         blame = [(self.player, lo, hi, energy)] if hi > lo else []
         if hi > lo:
             blame.append((self.player, hi - 1, hi, 0.5 * energy))
+        if seg.path is not None and lo > 0:
+            # the event clip before a drawn path sets the heading the path starts with (a
+            # screen that leaves the roller facing away from the roll)
+            blame.append((self.player, lo - 1, lo, 0.3 * energy))
         return Term(energy, blame, rep.count, rep.table)
 
 

@@ -110,8 +110,40 @@ def guided_costs(ctx, players, i: int, k: int, terminal: str, place: np.ndarray,
             timing = timing + _timing_cost(window, predicted)
     if not is_anchor and seg.path is not None:
         timing = timing + _arrival_cost(ctx, players, i, seg, place, frame, table, end)
+    if not is_anchor:
+        timing = timing + _crowding_cost(ctx, players, i, place, frame, table, end)
     return _spatial_costs(ctx, players, i, k, terminal, place, frame, table, spec, st, end,
                           j, is_anchor, seg) + timing
+
+
+CROWD_DISTANCE = 0.7    # m between roots below which a move clip ends too near another player
+CROWD_SCALE = 0.15      # m of crowding per unit of cost
+
+
+def _crowding_cost(ctx, players, i: int, place: np.ndarray, frame: int, table,
+                   end: np.ndarray) -> np.ndarray | float:
+    """Moves (not event clips: a screen means contact) that leave the player inside another
+    player's body at the clip's middle or end are drawn less often: the collision factor
+    blames the clips that overlap, but the clip drawn in their place knew nothing of the
+    others (horns seed 2: after the screen and push clips, which end in contact as captured,
+    the roller's and the defender's next clips kept overlapping for 16 frames)."""
+    feats = ctx.features
+    mid = _world(place, table.mid_pose)
+    here = place[:2]
+    reach = float(np.hypot(*(end[:, :2] - here).T).max()) + CROWD_DISTANCE
+    cost = 0.0
+    for o, other in enumerate(players):
+        if o == i or other.n == 0:
+            continue
+        box = other.inst.bounds()
+        if (here[0] < box[0] - reach or here[0] > box[2] + reach
+                or here[1] < box[1] - reach or here[1] > box[3] + reach):
+            continue
+        for pose, frames in ((end, frame + table.length), (mid, frame + (table.length - 1) // 2)):
+            at = other.inst.pose_at(frames)
+            d = np.hypot(pose[:, 0] - at[:, 0], pose[:, 1] - at[:, 1])
+            cost = cost + np.maximum(CROWD_DISTANCE - d, 0.0) / CROWD_SCALE
+    return cost
 
 
 def _arrival_cost(ctx, players, i: int, seg, place: np.ndarray, frame: int, table,
@@ -168,7 +200,7 @@ def _spatial_costs(ctx, players, i, k, terminal, place, frame, table, spec, st, 
             if kind == "catch":   # leave the catch facing the next pass or shot
                 cost = cost + 0.7 * _facing_cost(ctx, players, spec, j + 1, end,
                                                  frame + table.length)
-            return cost
+            return cost + 0.7 * _next_path_cost(spec, j + 1, end)
         if kind == "shot":
             d = np.hypot(ev[:, 0] - RIM_XY[0], ev[:, 1] - RIM_XY[1])
             tol = ctx.tol
@@ -201,6 +233,23 @@ def _spatial_costs(ctx, players, i, k, terminal, place, frame, table, spec, st, 
         return (np.hypot(end[:, 0] - target[:, 0], end[:, 1] - target[:, 1]) / 0.6
                 + np.abs(wrap(end[:, 2] - face)) / 1.5)
     return np.zeros(table.size)
+
+
+NEXT_PATH_LOOKAHEAD = 1.0   # m along the next drawn path that an anchor clip should face
+
+
+def _next_path_cost(spec, j: int, end: np.ndarray) -> np.ndarray | float:
+    """After a screen, catch or feint, leave the player facing along the path drawn next (a
+    roll after a screen, a cut after a catch): the moves after it may turn a clip by at most
+    the steering limit, so a screen that ends facing away from the roll sends the roller
+    round a loop of several metres (horns, seeds 2 and 3: the roll ended 1.4-2.5 m short)."""
+    if j >= len(spec.segments) or spec.segments[j].path is None:
+        return 0.0
+    seg = spec.segments[j]
+    ahead, _ = polyline_point(seg.path, seg.cum, np.array([min(NEXT_PATH_LOOKAHEAD,
+                                                               float(seg.cum[-1]))]))
+    want = np.arctan2(ahead[0, 1] - end[:, 1], ahead[0, 0] - end[:, 0])
+    return np.abs(wrap(end[:, 2] - want)) / 0.8
 
 
 def _facing_cost(ctx, players, spec, j: int, end: np.ndarray, frames) -> np.ndarray | float:
