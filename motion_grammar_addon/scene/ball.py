@@ -367,8 +367,11 @@ def _catch_frame(release: dict, events: list[dict], held, p0: np.ndarray, fps: f
     return receiver, min(fc, frame_count - 1)
 
 
-def ball_path(plan: dict, library, motions: dict[str, PlayerMotion] | None = None) -> np.ndarray:
-    """Ball centre (F, 3) for every scene frame of ``plan`` (court frame, metres)."""
+def ball_path(plan: dict, library, motions: dict[str, PlayerMotion] | None = None,
+              headings: dict | None = None) -> np.ndarray:
+    """Ball centre (F, 3) for every scene frame of ``plan`` (court frame, metres). Without
+    ``motions`` only the ball holders are evaluated, their hands only; ``headings``: the
+    clips' hip headings when the caller keeps them (``poses.library_headings``)."""
     frame_count = int(plan["frame_count"])
     fps = float(plan.get("fps", library.fps))
     events = sorted(plan.get("events", []), key=lambda e: int(e.get("frame", 0)))
@@ -384,7 +387,7 @@ def ball_path(plan: dict, library, motions: dict[str, PlayerMotion] | None = Non
                 # only the ball's holders are needed, and their hands only: the foot lock
                 # (hips, knees, ankles) leaves them alone
                 motion = player_motion(entries[pid], library, frame_count, lookup,
-                                       lock_feet_at_seams=False, raw=False)
+                                       lock_feet_at_seams=False, raw=False, headings=headings)
             else:
                 raise MotionGrammarError(f"the ball is with {pid!r}, who is not in the plan",
                                          where="plan events", hint="re-run synthesis")

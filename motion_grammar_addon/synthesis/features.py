@@ -201,8 +201,7 @@ class LibraryFeatures:
         # indices, each clip's hip headings as scene.poses computes them, each clip's own held
         # ball at its event (event_ball; caches filled on use)
         self.clip_lookup = {cid: i for i, cid in enumerate(self.clip_ids)}
-        from ..scene.poses import library_headings
-        self.clip_headings = library_headings(library)
+        self._clip_headings: dict[int, np.ndarray] | None = None
         self._event_balls: dict[int, np.ndarray] = {}
         self.window_balls: dict[tuple, np.ndarray] = {}   # plan.window_ball's cache
         self.advance = advance
@@ -232,6 +231,15 @@ class LibraryFeatures:
         except KeyError:
             raise SynthesisError(f"the library has no clip of terminal '{terminal}'",
                                  hint="add labelled clips of it or change the diagram") from None
+
+    @property
+    def clip_headings(self) -> dict[int, np.ndarray]:
+        """Every clip's hip headings (``scene.poses.library_headings``), made on first use:
+        the cache ``player_motion`` takes (the sampler's held balls, the plan's evaluation)."""
+        if self._clip_headings is None:
+            from ..scene.poses import library_headings
+            self._clip_headings = library_headings(self.library)
+        return self._clip_headings
 
     def event_ball(self, clip: int) -> np.ndarray:
         """``(3,)``: the ball in the hands at ``clip``'s key event (:data:`EVENT_KEYS`), the

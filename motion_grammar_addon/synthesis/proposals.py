@@ -116,7 +116,7 @@ def guided_costs(ctx, players, i: int, k: int, terminal: str, place: np.ndarray,
                           j, is_anchor, seg) + timing
 
 
-CROWD_DISTANCE = 0.7    # m between roots below which a move clip ends too near another player
+CROWD_DISTANCE = 0.5    # m between roots below which a move clip ends too near another player
 CROWD_SCALE = 0.15      # m of crowding per unit of cost
 
 

@@ -22,6 +22,7 @@ import numpy as np
 from ..errors import SynthesisError
 from ..cancel import CancelToken
 from ..scene.evaluate import SceneMotion, evaluate_plan
+from ..scene.ball import ball_path
 from ..scene.poses import player_motions
 from .check import check_plan
 from .features import LibraryFeatures
@@ -194,21 +195,57 @@ def grow_paths(ctx, grammar, chain_rep: frozenset, players: list, i: int, rng):
                     st = make_player_state(spec, feats, tree, tokens, clips, st.g_user,
                                            ctx.problem)
                     players[i] = st
+        feint = j < len(spec.anchors) and spec.anchors[j].kind == "feint"
         for _ in range(40):
             if j < st.anchor_tok.shape[0] and st.anchor_tok[j] < 0:
                 break
             lo, hi = st.segment_tokens(j)
-            if j < st.anchor_tok.shape[0]:
-                hi -= 1                      # the anchor token itself
-            loco = [k for k in range(lo, hi) if st.tokens[k] in chain_rep]
+            if j < st.anchor_tok.shape[0] and not feint:
+                hi -= 1                      # the anchor token (a feint runs its own path)
+            loco = [k for k in range(lo, hi) if st.tokens[k] in chain_rep
+                    and _median_step(feats, st.tokens[k]) >= MIN_GROUND_STEP]
             covered = float(np.hypot(*feats.advance[st.clips[lo:hi], :2].T).sum())
-            if not loco or covered >= seg.cum[-1] - 0.4:
+            if covered >= seg.cum[-1] - 0.4:
                 break
-            st = _repeat_token(ctx, grammar, players, i, _ground_token(feats, st.tokens, loco),
-                               rng)
+            if not loco:
+                # only tokens that stand (idle): one of them walks or runs the path instead
+                st = _moving_token(ctx, grammar, players, i, lo, hi, chain_rep,
+                                   "run" if seg.cum[-1] >= RUN_PATH_LENGTH else "walk", rng)
+            else:
+                st = _repeat_token(ctx, grammar, players, i,
+                                   _ground_token(feats, st.tokens, loco), rng)
             if st is None:
                 break
     return players[i]
+
+
+MIN_GROUND_STEP = 0.1   # m: list tokens whose median clip moves less (idle) cover no path
+
+
+def _median_step(feats, terminal: str) -> float:
+    return float(np.median(feats.table(terminal).step)) if feats.has(terminal) else 0.0
+
+
+def _moving_token(ctx, grammar, players: list, i: int, lo: int, hi: int, chain_rep,
+                  gait: str, rng):
+    """Player ``i`` with the last standing list token of tokens [lo, hi) turned into
+    ``gait`` (or the other of run and walk), its clip from the guided distribution; None
+    when there is none or the grammar refuses. A drawn path whose start string only idles
+    there was repeated idle by idle (40 idles, 13 s, for a 1.3 m feint path: the give and go
+    of the blind tuning set), a start no chain recovered from."""
+    st = players[i]
+    spec = ctx.problem.players[i]
+    standing = [k for k in range(lo, hi) if st.tokens[k] in chain_rep]
+    for k in reversed(standing):
+        for t in (gait, "walk" if gait == "run" else "run"):
+            if not ctx.features.has(t):
+                continue
+            tokens = st.tokens[:k] + (t,) + st.tokens[k + 1:]
+            tree = grammar.parse(list(tokens), spec.start_symbol)
+            if tree is not None:
+                return _with_guided_clip(ctx, players, i, tree, tokens, st.clips.copy(), k,
+                                         rng)
+    return None
 
 
 def _ground_token(feats, tokens: tuple[str, ...], loco: list[int]) -> int:
@@ -217,7 +254,7 @@ def _ground_token(feats, tokens: tuple[str, ...], loco: list[int]) -> int:
     equals. Repeating whatever list token comes last would grow a defender's path
     (``guard* (walk|run)* guard*``) out of slow guard shuffles, a start far from any
     scene that reaches the path's end in time."""
-    steps = {t: float(np.median(feats.table(t).step)) for t in {tokens[k] for k in loco}}
+    steps = {t: _median_step(feats, t) for t in {tokens[k] for k in loco}}
     return max(reversed(loco), key=lambda k: steps[tokens[k]])
 
 
@@ -436,14 +473,14 @@ def finished_plan(ctx, grammar, library, players: list, final, *, seed: int,
                       weights=ctx.weights.to_dict(), tolerances=ctx.tol.to_dict(), **common)
     exact = build_plan(problem, feats, players, terms={}, neg_log_p=0.0, violations=[],
                        feasible=False, weights={}, tolerances={}, exact=True, **common)
-    headings = feats.clip_headings
-    set_ball(plan, evaluate_plan(exact, library,
-                                 players=player_motions(exact, library, headings=headings)).ball)
-    # The poses once more, from the rounded rows the plan file holds: what a reader of the
-    # file (``batch_render --plan``, a farm re-render) evaluates, so a render of the saved
-    # plan is the render of this synthesis to the pixel. The ball is the plan's own rows.
+    # the ball on the unrounded twin: only the ball holders' hands (no foot lock, which
+    # leaves the arms alone), the poses the sampler timed the passes on
+    set_ball(plan, ball_path(exact, library, headings=feats.clip_headings))
+    # The poses, once, from the rounded rows the plan file holds: what a reader of the file
+    # (``batch_render --plan``, a farm re-render) evaluates, so a render of the saved plan is
+    # the render of this synthesis to the pixel. The ball is the plan's own rows.
     scene = evaluate_plan(plan, library,
-                          players=player_motions(plan, library, headings=headings))
+                          players=player_motions(plan, library, headings=feats.clip_headings))
     seen = {(v["rule"], v["player"]) for v in table}
     table = table + [v for v in check_plan(plan, ctx.tol)
                      if (v["rule"], v["player"]) not in seen]

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from motion_grammar_addon.grammar import load_grammar
-from motion_grammar_addon.scene.ball import HAND_SWITCH_FRAMES
+from motion_grammar_addon.scene.ball import HAND_SWITCH_FRAMES, ball_path
 from motion_grammar_addon.scene.stitch import STITCH_FRAMES
 from motion_grammar_addon.synthesis.check import check_plan, flight_error, flight_window
 from motion_grammar_addon.synthesis.mcmc import list_terminals
@@ -50,8 +50,14 @@ def _start_scene(name: str, seed: int, features, grammar):
               grammar_name="basketball", frame_count=scene_end(problem, players, features.fps))
     plan = build_plan(problem, features, players, **kw)
     exact = build_plan(problem, features, players, exact=True, **kw)
-    motions = player_motions(exact, features.library)       # as synthesize evaluates it
-    set_ball(plan, evaluate_plan(plan, features.library, players=motions).ball)
+    # as synthesize writes it: the ball holders' hands on the unrounded twin
+    ball = ball_path(exact, features.library, headings=features.clip_headings)
+    # the same ball as a full evaluation of the twin (foot lock included) gives, to the
+    # plan's 0.1 mm: the foot lock leaves the arms alone
+    full = evaluate_plan(exact, features.library,
+                         players=player_motions(exact, features.library)).ball
+    assert np.array_equal(set_ball({}, ball), set_ball({}, full)), name
+    set_ball(plan, ball)
     return ctx, players, plan
 
 
