@@ -74,6 +74,11 @@ def evaluate(path: Path, nlp: Any | None = None) -> Accuracy:
 # The blind-written sets (tests/data/scripts_blind_*.json, format in scripts_blind_README.md):
 # each action is (character, terminal, object, place) in story order.
 PLACE_TOLERANCE = 1.6      # metres between the annotated spot and where the action happens
+# Where an annotated set puts a pass (its top-level "pass_place"): "thrower" (the first
+# writer, scripts_blind_README.md: the passer's spot, named only when the text says where
+# the pass is made) or "receiver" (the second writer, scripts_blind_fresh_README.md: the
+# receiver's spot when the pass's sentence names it, else the thrower's if it names that).
+PASS_PLACES = ("thrower", "receiver")
 NUMBER_WORDS = frozenset("one two three four five both".split())
 
 
@@ -88,13 +93,22 @@ def character_key(name: str | None) -> str | None:
     return " ".join(words)
 
 
-def produced_actions(parsed: ParsedScript, staging: Any, labels: dict) -> list[dict]:
+def produced_actions(parsed: ParsedScript, staging: Any, labels: dict,
+                     pass_place: str = "thrower") -> list[dict]:
     """The reader's actions as the annotation states them: active actions with the label
     staged for them, and the catches passes imply; where each happens (the character's
-    staged spot)."""
+    staged spot; for a pass under the "receiver" convention the receiver's spot when the
+    reader put the catch at a named place)."""
+    if pass_place not in PASS_PLACES:
+        raise ValueError(f"pass_place {pass_place!r}: use one of {PASS_PLACES}")
     steps = {tuple(s["key"]): s for s in staging.steps}
+    placed_catches = {(a.sentence, a.token) for c in parsed.characters for a in c.actions
+                      if a.passive and a.verb == "catch"
+                      and any(not t.is_character for t in a.targets)}
     defenders = {p["id"] for p in staging.diagram["players"] if p["team"] == "defense"}
-    by_token = {(s["sentence"], s["token"]): s for s in staging.steps}
+    by_token: dict[tuple, dict] = {}
+    for s in staging.steps:     # the pass, not the layup its words imply ("for the layup")
+        by_token.setdefault((s["sentence"], s["token"]), s)
     out = []
     for character in parsed.characters:
         for k, action in enumerate(character.actions):
@@ -121,6 +135,9 @@ def produced_actions(parsed: ParsedScript, staging: Any, labels: dict) -> list[d
                 obj = staging.diagram["elements"][step["element"]].get("on")
             if terminal == "guard" and step is not None and step.get("object_at"):
                 at = step["object_at"]      # a defender guards where the mark is
+            if terminal == "pass" and pass_place == "receiver" and step is not None and \
+                    step.get("object_at") and (action.sentence, action.token) in placed_catches:
+                at = step["object_at"]      # "swings it to Jordan on the left wing"
             out.append({"character": character_key(character.name), "terminal": terminal,
                         "object": character_key(obj), "at": at,
                         "sentence": action.sentence, "word": action.word})
@@ -174,9 +191,10 @@ class ScriptScore:
         return self.right == self.expected and self.spurious == 0
 
 
-def score_script(script: dict, parsed: ParsedScript, staging: Any, labels: dict) -> ScriptScore:
+def score_script(script: dict, parsed: ParsedScript, staging: Any, labels: dict,
+                 pass_place: str = "thrower") -> ScriptScore:
     """How many of a script's annotated actions the reader got right in every field."""
-    got = produced_actions(parsed, staging, labels)
+    got = produced_actions(parsed, staging, labels, pass_place)
     fields = dict.fromkeys(("character", "terminal", "object", "place"), 0)
     right, misses, used = 0, [], 0
     for name in dict.fromkeys(character_key(a["character"]) for a in script["actions"]):
@@ -248,7 +266,8 @@ def evaluate_annotated(path: Path, mapper: Any, library: Any = None, nlp: Any = 
         parsed = extract_script(script["text"], nlp=nlp)
         labels = choose_labels(parsed, mapper)
         staging = stage_script(parsed, mapper, labels=labels)
-        out.scripts.append(score_script(script, parsed, staging, labels))
+        out.scripts.append(score_script(script, parsed, staging, labels,
+                                        data.get("pass_place", "thrower")))
         if library is not None:
             from ..errors import MotionGrammarError
             from .animate import animate_script

@@ -260,12 +260,13 @@ def _read_verb(verb: Any, sent: Any, s_index: int, state: _State, known: set[str
             particle=particle, temporal=list(temporal), order=ctx.order,
             word=verb.text, receives=receives and not subject.is_group,
             lexeme=verb._.mg_action))
-    if roles.thing and lemma in TRANSFER_VERBS:
+    if roles.thing and _hands_over(lemma, state):
         state.handed.add(roles.thing)
     _track_ball(state, members, obj, state.verb_terminal, receives)
     if obj is not None and obj not in members:
         state.mention(obj)
-        passive = _passive_side(lemma, roles.receives_thing)
+        passive = _passive_side(lemma, roles.receives_thing, state.verb_terminal,
+                                verb._.mg_action is not None)
         if passive:
             state.characters[obj].actions.append(ScriptAction(
                 verb=passive, sentence=s_index, token=verb.i, object=members[0],
@@ -328,10 +329,14 @@ def _resolve_roles(verb: Any, roles: "_Roles", state: _State,
         receiver_targets = [t for t in receiver_targets if t.token > roles.obj_token
                             and t.prep in RECEIVER_PREPS]
         roles.targets = [t for t in roles.targets if t not in receiver_targets]
+        there = next((c for c in verb.children if c.lower_ == "there"), None)
+        if there is not None and not receiver_targets:
+            # "hits her there", "dumps it off to him there": where the receiver went
+            receiver_targets = _last_place(state, roles.obj, there.i)
     if roles.obj is None and state.verb_terminal == "guard":
         # "stays on him", "switches onto A1", "traps him at half court": the one guarded
         marked = next((t for t in roles.targets if t.is_character and t.prep in {
-            "on", "onto", "with"}), None)
+            "on", "onto", "with", "behind"}), None)
         if marked is not None:
             roles.obj = marked.name
             roles.targets = [t for t in roles.targets if t is not marked]
@@ -340,11 +345,43 @@ def _resolve_roles(verb: Any, roles: "_Roles", state: _State,
             and (verb._.mg_action == "close out" or _lemma(verb) in {"collapse", "help"}):
         # "D2 closes out": on the one with the ball
         roles.targets = [*roles.targets, Target("on", state.holder, True)]
+    if state.verb_terminal == "push" and roles.obj is None and any(
+            p.lower_ in {"into", "through"} and any(
+                o.dep_ == "pobj" and o.lemma_.lower() in SCREEN_NOUNS | {"it"}
+                for o in p.children) for p in verb.children):
+        # "runs into the pick", "fights through the screen": against the screener, and
+        # the screen is set on this defender when the script named none
+        _against_screener(state, roles, members)
     if state.verb_terminal == "block" and roles.thing in {None, "shot"} and roles.obj is None \
             and (state.holder or state.shooter) not in (None, *members):
         # "jumps to block it / the shot": the shooter's
         roles.targets = [*roles.targets, Target("on", state.holder or state.shooter, True)]
     return receiver_targets
+
+
+def _against_screener(state: _State, roles: "_Roles", members: tuple[str, ...]) -> None:
+    """The last screen set before the verb being read is the one pushed against."""
+    screens = [(a.sentence, a.order, name, a) for name, c in state.characters.items()
+               for a in c.actions if not a.passive and name not in members
+               and (a.verb in SCREEN_NOUNS | {"screen"} or a.lexeme == "screen")]
+    if not screens:
+        return
+    _s, _o, screener, screen = max(screens, key=lambda r: (r[0], r[1]))
+    roles.obj = screener
+    roles.targets = [t for t in roles.targets if t.name not in SCREEN_NOUNS | {"it"}]
+    if screen.object is None and len(members) == 1:
+        screen.object = members[0]
+
+
+def _last_place(state: _State, who: str, token: int) -> list[Target]:
+    """The court place the script last put ``who`` at, as the place of ``token``."""
+    character = state.characters.get(who)
+    for action in reversed(character.actions if character else []):
+        place = next((t for t in reversed(action.targets) if not t.is_character
+                      and t.prep not in {"from", "off", "toward", "towards", "past"}), None)
+        if place is not None:
+            return [Target("at", place.name, token=token)]
+    return []
 
 
 MOVE_TERMINALS = frozenset({"run", "walk", "dribble"})
@@ -408,12 +445,22 @@ def _track_ball(state: _State, members: tuple[str, ...], obj: str | None,
         state.holder, state.shooter = None, who
 
 
-def _passive_side(lemma: str, receives_thing: bool) -> str | None:
+def _hands_over(lemma: str, state: _State) -> bool:
+    """Whether the verb being read hands a thing to its "to" character: a transfer verb,
+    or any verb the lexicon acts as a pass ("reverses it to Kira", "dumps it off to A5")."""
+    return lemma in TRANSFER_VERBS or state.verb_terminal == "pass"
+
+
+def _passive_side(lemma: str, receives_thing: bool, terminal: str | None = None,
+                  phrase: bool = False) -> str | None:
     """The object's side of an interaction: the receiver of a handed thing catches it ("kicks
-    the ball to Alice": Alice catches, she is not kicked); a screen is pushed against; the
-    direct object of a contact verb undergoes it ("punches Bob": Bob is punched)."""
-    if receives_thing and lemma in TRANSFER_VERBS:
-        return "catch"
+    the ball to Alice": Alice catches, she is not kicked), and so does the player a pass
+    verb of the lexicon names ("finds the center", "feeds Jamal", "hits her there"); a
+    screen is pushed against; the direct object of a contact verb undergoes it ("punches
+    Bob": Bob is punched)."""
+    if receives_thing and lemma in TRANSFER_VERBS or terminal == "pass" and (
+            receives_thing or lemma not in CONTACT_VERBS or phrase):
+        return "catch"         # not "kicks Alice" (a contact verb), but "hits her there"
     if lemma in PASSIVE_COUNTERPART:
         return PASSIVE_COUNTERPART[lemma]
     return _participle(lemma) if lemma in CONTACT_VERBS else None
@@ -480,8 +527,11 @@ def _inside_no_action(token: Any) -> bool:
 
 
 def _is_light_verb(token: Any) -> bool:
+    """"tries to shoot", "goes up to block it" (the parser's xcomp or purpose advcl)."""
     return _lemma(token) in LIGHT_VERBS and any(
-        c.dep_ == "xcomp" and c.pos_ == "VERB" for c in token.children)
+        c.pos_ == "VERB" and (c.dep_ == "xcomp" or c.dep_ == "advcl" and any(
+            a.dep_ == "aux" and a.lower_ == "to" for a in c.children))
+        for c in token.children)
 
 
 def _lemma(token: Any) -> str:
@@ -528,7 +578,9 @@ def _verb_order(verbs: list[Any], action_ids: set[int]) -> dict[int, float]:
     a ``before`` clause after it ("After A1 passes, A2 shoots")."""
     order = {v.i: float(k) for k, v in enumerate(sorted(verbs, key=lambda v: v.i))}
     for v in verbs:
-        if v.dep_ == "relcl" and v.tag_ == "VBG":
+        if v.tag_ == "VBG" and (v.dep_ == "relcl" or v.dep_ in {"advcl", "acl"}
+                                and v.i > 0 and v.nbor(-1).pos_ == "PROPN"):
+            # "dumps it off to A5 rolling to the basket": A5's roll is under way
             # "bounces it to Nia, who is cutting along the baseline": under way before
             governor = next((a for a in v.ancestors if a.i in action_ids), None)
             if governor is not None:
@@ -617,7 +669,13 @@ def _releases_ball(action: ScriptAction) -> bool:
     """An active ball action that separates two receptions of one character: a pass or a
     shot (the ball has gone), or a catch of its own (a second possession)."""
     return not action.passive and (action.verb in TRANSFER_VERBS | SHOT_VERBS
-                                   or action.receives)
+                                   or action.receives or _terminal_said(action) in {
+                                       "pass", "shoot", "layup"})
+
+
+def _terminal_said(action: ScriptAction) -> str | None:
+    """The terminal the lexicon gives an action's words ("inbounds", "reverses it")."""
+    return load_lexicon().terminal(action.phrase)
 
 
 def _pending_catch(chain: list[ScriptAction], reception: ScriptAction,
@@ -653,8 +711,8 @@ def _open_pass(state: _State, receiver: str, reception: ScriptAction,
     if not before:
         return None
     _s, _o, name, last = before[-1]
-    if name != receiver and last.verb in TRANSFER_VERBS and last.object is None \
-            and not last.passive:
+    if name != receiver and (last.verb in TRANSFER_VERBS or _terminal_said(last) == "pass") \
+            and last.object is None and not last.passive:
         return name, last
     return None
 
@@ -701,6 +759,11 @@ def _subject_of(verb: Any, state: _State, s_index: int, known: set[str],
                 return _character_of(holder, state, s_index, known, role="subject") \
                     if holder is not None else None
             mention = _character_of(child, state, s_index, known, role="subject")
+            if mention is None and not (_is_verb(child) or child._.mg_retagged):
+                # "and A2 pump fakes": the parser makes the misread "pump" the subject
+                # and A2 its compound; the name is the subject
+                mention = next((_Mention(_name_of(c, known)) for c in child.lefts
+                                if c.dep_ == "compound" and _name_of(c, known)), None)
             if mention is not None:
                 return mention
     if verb.dep_ == "relcl":
@@ -758,7 +821,8 @@ def _stray_subject(verb: Any, known: set[str]) -> _Mention | None:
     ..." with Jerry a conjunct of "corner". A name that is another verb's subject is left
     alone; so are pronouns (they have their own resolution)."""
     for child in verb.lefts:
-        if child.dep_ in STRAY_SUBJECT_DEPS and _name_of(child, known):
+        if child.dep_ in STRAY_SUBJECT_DEPS and _name_of(child, known) and \
+                not _owns_next_role(child):
             return _Mention(_name_of(child, known))
     if verb.i == verb.sent.start:
         return None
@@ -838,7 +902,8 @@ def _character_of(token: Any, state: _State, s_index: int, known: set[str],
                 s_index, word, "pronoun with no character before it; name them"))
             return None
         candidates = list(dict.fromkeys(candidates))
-        if role == "subject" and state.verb_terminal in BALL_TERMINALS - {"hold"} \
+        if (role == "subject" and state.verb_terminal in BALL_TERMINALS - {"hold"}
+                or role == "object" and state.verb_terminal == "guard") \
                 and state.holder in candidates:
             # the one-holder rule decides: who shoots, passes or dribbles has the ball
             candidates.remove(state.holder)
@@ -898,8 +963,29 @@ def _name_of(token: Any, known: set[str]) -> str | None:
     if token.pos_ in {"NOUN", "PROPN"} and (lemma in PERSON_NOUNS or lemma in
                                             load_lexicon().roles) \
             and lemma not in NOT_CHARACTER_NOUNS and not token._.mg_place:
-        return lemma
+        owner = _possessor(token)
+        return f"{owner} {lemma}" if owner else lemma
     return None
+
+
+def _possessor(token: Any) -> str | None:
+    """"his defender", "Wen's defender": the possessive before a role noun, as written (the
+    parser may hang it on the noun or, when it glues the noun to a verb as a compound, on
+    that verb)."""
+    holders = [c for c in token.lefts if c.dep_ == "poss"]
+    if not holders and token.dep_ == "compound":
+        holders = [c for c in token.head.lefts if c.dep_ == "poss" and c.i < token.i]
+    if not holders:
+        return None
+    owner = holders[-1]
+    mark = next((c.text for c in owner.children if c.dep_ == "case"), "")
+    return owner.text.lower() if owner.pos_ == "PRON" else owner.text + mark
+
+
+def _owns_next_role(token: Any) -> bool:
+    """A possessive name before a role noun ("Wen" of "Wen's defender"): not a doer."""
+    return token.dep_ == "poss" and token.i + 2 < token.sent.end and any(
+        t.lemma_.lower() in load_lexicon().roles for t in token.doc[token.i + 1:token.i + 3])
 
 
 @dataclass
@@ -944,6 +1030,9 @@ def _object_and_targets(verb: Any, sent: Any, state: _State, s_index: int, known
         objects.append(verb.nbor(1))
     for child in objects:
         mention = _character_of(child, state, s_index, known, role="object", exclude=exclude)
+        if repaired and child.i == verb.i + 1 and _name_of(child, known) not in (None, *exclude):
+            # "D1 and D2 trap A1": the parser made A1 a conjunct of D1, not a group with it
+            mention = _Mention(_name_of(child, known))
         if mention is not None and not mention.is_group:
             if obj is None:
                 obj, obj_token = mention.name, child.i
@@ -954,7 +1043,8 @@ def _object_and_targets(verb: Any, sent: Any, state: _State, s_index: int, known
         # "drives baseline", "cuts middle": a court place as the object of a move is its way
         targets += [Target("along", _noun_phrase(c), token=c.i) for c in verb.children
                     if c.dep_ in {"dobj", "npadvmod"} and c._.mg_place]
-    preps = _verb_preps(verb, sent, objects, agent, lemma, action_ids)
+    preps = _verb_preps(verb, sent, objects, agent, lemma, action_ids,
+                        state.verb_terminal == "pass")
     for prep in preps:
         inner = [t for t in prep.subtree if t.i in action_ids and t.i != verb.i]
         if inner and prep.lemma_.lower() in CLAUSE_PREPS:
@@ -969,7 +1059,7 @@ def _object_and_targets(verb: Any, sent: Any, state: _State, s_index: int, known
                 mention = _Mention(name) if name else _character_of(
                     node, state, s_index, known, role="object", exclude=exclude)
                 if mention is not None and not mention.is_group:
-                    if obj is None and (prep.lemma_.lower() == "to" and lemma in TRANSFER_VERBS
+                    if obj is None and (prep.lemma_.lower() == "to" and _hands_over(lemma, state)
                                         or prep.lemma_.lower() == "on"
                                         and lemma in {"screen", "block", "pick"}):
                         obj, obj_token = mention.name, node.i
@@ -981,7 +1071,7 @@ def _object_and_targets(verb: Any, sent: Any, state: _State, s_index: int, known
                     name = _noun_phrase(node)
                     targets.append(Target(prep.lemma_.lower(), name, token=node.i))
                     state.objects.append(name)
-    if obj is None and lemma in TRANSFER_VERBS:
+    if obj is None and _hands_over(lemma, state):
         obj, obj_token = _stray_receiver(verb, action_ids, known)
         receives_thing = obj is not None
         if obj is not None:     # "sends it to A3 on the other wing", A3 tagged a verb
@@ -992,7 +1082,7 @@ def _object_and_targets(verb: Any, sent: Any, state: _State, s_index: int, known
 
 
 def _verb_preps(verb: Any, sent: Any, objects: list[Any], agent: Any, lemma: str,
-                action_ids: set[int]) -> list[Any]:
+                action_ids: set[int], pass_verb: bool = False) -> list[Any]:
     """The prepositions that belong to ``verb``, wherever the parser hung them (on the
     verb, on an earlier verb, on a preposition's noun, on the ball, on a particle, on the
     action noun of a light verb)."""
@@ -1007,9 +1097,11 @@ def _verb_preps(verb: Any, sent: Any, objects: list[Any], agent: Any, lemma: str
     preps += [g for p in list(preps) for n in p.children if n.dep_ == "pobj"
               for g in n.children if g.dep_ == "prep" and g.lemma_.lower() != "of"
               and g.i not in seen and _nearest_action(g, action_ids) == verb.i]
-    # "gets the ball from A1": the parser hangs the preposition on the object
+    # "gets the ball from A1": the parser hangs the preposition on the object (and on
+    # the receiver of a pass verb: "feeds the center on the left block")
     seen = {t.i for t in preps}
-    preps += [g for c in objects if c.dep_ == "dobj" and c.lemma_.lower() in BALL_NOUNS
+    preps += [g for c in objects if c.dep_ == "dobj" and (c.lemma_.lower() in BALL_NOUNS
+                                                          or pass_verb)
               for g in c.children if g.dep_ == "prep" and g.lemma_.lower() != "of"
               and g.i not in seen and _nearest_action(g, action_ids) == verb.i]
     preps += [g for c in verb.children if c.dep_ in {"prt", "advmod"} for g in c.children

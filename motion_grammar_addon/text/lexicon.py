@@ -44,11 +44,14 @@ class Place:
 
 @dataclass(frozen=True)
 class Phrase:
-    """A head verb (any of ``heads``) with one dependent from each set of ``deps``."""
+    """A head verb (any of ``heads``) with one dependent from each set of ``deps`` (a
+    direct dependent, or anywhere below the head when ``within``: "takes one dribble",
+    where the parser hangs "dribble" on "one")."""
 
     heads: tuple[str, ...]
     deps: tuple[tuple[str, ...], ...]
     action: str
+    within: bool = False
 
 
 @dataclass(frozen=True)
@@ -115,7 +118,7 @@ def _phrase(entry: dict, where: str) -> Phrase:
     try:
         heads = tuple(entry["head"].split("|"))
         deps = tuple(tuple(d.split("|")) for d in entry.get("with", []))
-        return Phrase(heads, deps, str(entry["action"]))
+        return Phrase(heads, deps, str(entry["action"]), bool(entry.get("within", False)))
     except (KeyError, AttributeError, TypeError) as exc:
         raise TextError(f"a [[phrases]] entry needs 'head', 'with' and 'action': {entry}",
                         where=where) from exc

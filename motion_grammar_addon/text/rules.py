@@ -59,9 +59,11 @@ def add_rules(nlp: Any, lexicon: Lexicon) -> Any:
     # "D1 and D2 trap him": a base form between a name and its object
     base = {"LOWER": {"IN": sorted({v.split()[0] for v in [*lexicon.verbs, *lexicon.retag]})},
             "POS": {"IN": ["NOUN", "PROPN", "ADJ"]}}
-    obj = {"LOWER": {"IN": ["him", "her", "them", "it", "the", "a"]}}
-    ruler.add([[{"TEXT": {"REGEX": PLAYER_ID_REGEX}}, base, obj],
-               [{"POS": "PROPN"}, base, obj]], as_verb, index=1)
+    objects = [{"LOWER": {"IN": ["him", "her", "them", "it", "the", "a"]}},
+               {"TEXT": {"REGEX": PLAYER_ID_REGEX}}]      # "D1 and D2 trap A1"
+    ruler.add([[subject, base, obj] for subject in ({"TEXT": {"REGEX": PLAYER_ID_REGEX}},
+                                                    {"POS": "PROPN"}) for obj in objects],
+              as_verb, index=1)
     ruler.add([[{"IS_SENT_START": True, "IS_TITLE": True, "POS": {"IN": ["ADJ", "NOUN"]}},
                 verb]], {"POS": "PROPN", "TAG": "NNP"}, index=0)
     _name_rules(ruler, lexicon, forms)
@@ -114,7 +116,8 @@ class LexiconComponent:
             key = f"PHRASE_{k}"
             pattern = [{"RIGHT_ID": "head", "RIGHT_ATTRS": {"LEMMA": {"IN": list(phrase.heads)}}}]
             for j, alternatives in enumerate(phrase.deps):
-                pattern.append({"LEFT_ID": "head", "REL_OP": ">", "RIGHT_ID": f"dep{j}",
+                pattern.append({"LEFT_ID": "head", "REL_OP": ">>" if phrase.within else ">",
+                                "RIGHT_ID": f"dep{j}",
                                 "RIGHT_ATTRS": {"LOWER": {"IN": list(alternatives)}}})
             self.dependencies.add(key, [pattern])
             self.phrase_actions[key] = phrase.action

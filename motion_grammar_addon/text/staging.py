@@ -492,7 +492,7 @@ def _rebound_problems(parsed: ParsedScript, steps: list[dict],
     return out
 
 
-START_PREPS = frozenset({"at", "on", "in", "from"})
+START_PREPS = frozenset({"at", "on", "in", "from", "under", "near", "inside"})
 
 
 def _start_place(actions: list[ScriptAction]) -> Target | None:
