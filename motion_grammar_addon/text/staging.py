@@ -373,8 +373,8 @@ def _start_spots(stage: _Stage, parsed: ParsedScript) -> None:
         if key in stage.scene:
             stage.position[character.name] = np.asarray(stage.scene[key], float)
         elif first is not None:       # "passes to A2 at the right elbow": A2 stands there
-            stage.position[character.name] = stage.place(first.name, np.zeros(2),
-                                                          character.actions[0].sentence)
+            sentence = character.actions[0].sentence if character.actions else 0
+            stage.position[character.name] = stage.place(first.name, np.zeros(2), sentence)
         elif stage.teams[character.name] == "offense":
             stage.position[character.name] = np.asarray(next(spots, (0.0, 9.0)), float)
     for character in parsed.characters:
