@@ -193,6 +193,17 @@ def _links(players: list[PlayerSpec], index: dict[str, int]):
     return passes, screens, shots
 
 
+def _feint_terminals(analysis, player: str, element: int) -> frozenset[str]:
+    """The terminals a feint element is anchored on: a feint with the ball is a pivot
+    (``tactics/roles.py`` gives it the pattern ``(pivot_left|pivot_right)``; anchoring it
+    on ``feint`` made "pass, feint with the ball, shoot" infeasible)."""
+    role = (getattr(analysis, "roles", None) or {}).get(player)
+    segment = next((s for s in role.segments if s.element == element), None) if role else None
+    if segment is not None and segment.kind == "pivot":
+        return frozenset(t for token in segment.tokens for t in token.terminals)
+    return ANCHOR_TERMINALS["feint"]
+
+
 def compile_problem(diagram, analysis, grammar) -> Problem:
     """Anchors, segments and links of every player (see the module docstring)."""
     # Over 80 lines on purpose: one walk over each player's elements in time order with the
@@ -255,7 +266,7 @@ def compile_problem(diagram, analysis, grammar) -> Problem:
             elif e.type == "screen" and e.on == p.id:
                 close(Anchor("push", ANCHOR_TERMINALS["push"], el, e.player))
             elif e.type == "feint" and e.player == p.id:
-                close(Anchor("feint", ANCHOR_TERMINALS["feint"], el, None))
+                close(Anchor("feint", _feint_terminals(analysis, p.id, el), el, None))
         close(None)
         for k, a in enumerate(anchors):
             element_owner.setdefault(a.element, []).append((i, -1 - k))
