@@ -340,11 +340,12 @@ def _resolve_roles(verb: Any, roles: "_Roles", state: _State,
         if marked is not None:
             roles.obj = marked.name
             roles.targets = [t for t in roles.targets if t is not marked]
+    on_ball = state.holder or state.shooter
     if state.verb_terminal in {"run", "block"} and not any(
-            t.is_character for t in roles.targets) and state.holder not in (None, *members) \
-            and (verb._.mg_action == "close out" or _lemma(verb) in {"collapse", "help"}):
-        # "D2 closes out": on the one with the ball
-        roles.targets = [*roles.targets, Target("on", state.holder, True)]
+            t.is_character for t in roles.targets) and on_ball not in (None, *members) \
+            and (verb._.mg_action in {"close out", "step up"} or _lemma(verb) in HELP_VERBS):
+        # "D2 closes out", "D5 rotates over": on the one with the ball (or who just shot)
+        roles.targets = [*roles.targets, Target("on", on_ball, True)]
     if state.verb_terminal == "push" and roles.obj is None and any(
             p.lower_ in {"into", "through"} and any(
                 o.dep_ == "pobj" and o.lemma_.lower() in SCREEN_NOUNS | {"it"}
@@ -384,6 +385,8 @@ def _last_place(state: _State, who: str, token: int) -> list[Target]:
     return []
 
 
+# A defender's run at whoever has the ball when it names nobody ("D5 rotates over").
+HELP_VERBS = frozenset({"collapse", "help", "rotate", "recover", "scramble"})
 MOVE_TERMINALS = frozenset({"run", "walk", "dribble"})
 BALL_TERMINALS = frozenset({"shoot", "layup", "pass", "dribble", "fake_shot", "pivot_left",
                             "pivot_right", "hold"})
@@ -1043,6 +1046,10 @@ def _object_and_targets(verb: Any, sent: Any, state: _State, s_index: int, known
         # "drives baseline", "cuts middle": a court place as the object of a move is its way
         targets += [Target("along", _noun_phrase(c), token=c.i) for c in verb.children
                     if c.dep_ in {"dobj", "npadvmod"} and c._.mg_place]
+    if verb.dep_ == "relcl" and verb.head._.mg_place and any(
+            c.lower_ == "where" for c in verb.children):
+        # "dribbles to the left wing, where he hands it off": it happens there
+        targets.append(Target("at", _noun_phrase(verb.head), token=verb.head.i))
     preps = _verb_preps(verb, sent, objects, agent, lemma, action_ids,
                         state.verb_terminal == "pass")
     for prep in preps:
@@ -1096,6 +1103,10 @@ def _verb_preps(verb: Any, sent: Any, objects: list[Any], agent: Any, lemma: str
     seen = {t.i for t in preps}
     preps += [g for p in list(preps) for n in p.children if n.dep_ == "pobj"
               for g in n.children if g.dep_ == "prep" and g.lemma_.lower() != "of"
+              and g.i not in seen and _nearest_action(g, action_ids) == verb.i]
+    # "flashes from the right block to the free throw line": "to" hung on "from"
+    seen = {t.i for t in preps}
+    preps += [g for p in list(preps) for g in p.children if g.dep_ == "prep"
               and g.i not in seen and _nearest_action(g, action_ids) == verb.i]
     # "gets the ball from A1": the parser hangs the preposition on the object (and on
     # the receiver of a pass verb: "feeds the center on the left block")

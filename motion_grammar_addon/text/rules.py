@@ -60,7 +60,7 @@ def add_rules(nlp: Any, lexicon: Lexicon) -> Any:
     base = {"LOWER": {"IN": sorted({v.split()[0] for v in [*lexicon.verbs, *lexicon.retag]})},
             "POS": {"IN": ["NOUN", "PROPN", "ADJ"]}}
     objects = [{"LOWER": {"IN": ["him", "her", "them", "it", "the", "a"]}},
-               {"TEXT": {"REGEX": PLAYER_ID_REGEX}}]      # "D1 and D2 trap A1"
+               {"TEXT": {"REGEX": PLAYER_ID_REGEX}}, {"POS": "PROPN"}]   # "... trap A1"
     ruler.add([[subject, base, obj] for subject in ({"TEXT": {"REGEX": PLAYER_ID_REGEX}},
                                                     {"POS": "PROPN"}) for obj in objects],
               as_verb, index=1)
@@ -90,10 +90,16 @@ def _name_rules(ruler: Any, lexicon: Lexicon, forms: list[str]) -> None:
                         for w in w.split()} | {w for n in lexicon.place_names()
                                                for w in n.split()})
     name = {"POS": "PROPN", "TAG": "NNP"}
-    word = {"TEXT": {"REGEX": r"^[A-Z][a-z]+$"}, "LOWER": {"NOT_IN": not_names}}
+    # "Tomás", "Lucía": any title-case word of letters, not only ASCII ones
+    word = {"IS_TITLE": True, "IS_ALPHA": True, "LENGTH": {">": 1},
+            "LOWER": {"NOT_IN": not_names}}
     ruler.add([[{**word, "IS_SENT_START": False,
                  "POS": {"IN": ["NOUN", "VERB", "ADJ", "ADV"]}}],
-               [{**word, "IS_SENT_START": True, "POS": "NOUN", "DEP": "nsubj"}]], name)
+               [{**word, "IS_SENT_START": True, "POS": {"IN": ["NOUN", "ADJ"]},
+                 "DEP": "nsubj"}],                   # "Dee catches it": "Dee" an adjective
+               # "Tomás dribbles to the left wing.": read as an adjective of the verb
+               [{**word, "IS_SENT_START": True, "POS": "ADJ", "DEP": "amod"},
+                {"POS": "VERB"}]], name)
 
 
 class LexiconComponent:

@@ -149,6 +149,9 @@ BALL_GAME_VERBS = frozenset({"shoot", "dribble", "dunk", "lay", "layup", "screen
                              "score", "pivot", "feint", "fake"})
 
 
+# Terminals only a ball game has (a lexicon phrase acted as one makes the script one).
+BALL_GAME_TERMINALS = frozenset({"shoot", "layup", "dribble", "screen", "pivot_left",
+                                 "pivot_right", "fake_shot"})
 # Lexicon places (keys) only a ball court has.
 BALL_GAME_PLACES = frozenset({"rim", "paint", "free_throw_line", "corner", "wing", "elbow",
                               "block", "top_of_the_key", "three_point_line", "short_corner",
@@ -162,9 +165,11 @@ def is_basketball(parsed: ParsedScript) -> bool:
     lexicon = load_lexicon()
     places = {found[0].key for o in parsed.objects if (found := lexicon.find_place(o))}
     verbs = {a.verb for c in parsed.characters for a in c.actions}
-    return any(PLAYER_ID.match(n) for n in names) or bool(
-        places & {"rim", "basket", "hoop", "paint", "free throw line", "corner", "wing"}) \
-        or bool(verbs & BALL_GAME_VERBS) or any(
+    # a lexicon phrase of the game ("takes one dribble", "drains the jumper")
+    phrases = {lexicon.terminal(a.lexeme) for c in parsed.characters for a in c.actions
+               if a.lexeme}
+    return any(PLAYER_ID.match(n) for n in names) or bool(places & BALL_GAME_PLACES) \
+        or bool(verbs & BALL_GAME_VERBS) or bool(phrases & BALL_GAME_TERMINALS) or any(
             re.search(r"\bball\b", s, re.IGNORECASE) for s in parsed.sentences)
 
 
