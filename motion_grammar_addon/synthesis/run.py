@@ -354,20 +354,72 @@ def wait_for_passes(ctx, grammar, players: list, reused_ids, rng) -> None:
              + [(screen_frames, ln, ln.screener, SCREENER_WAITS, ln.defender, DEFENDER_WAITS)
                 for ln in problem.screens])
     links.sort(key=lambda x: (x[0](x[1]) or (0, 0, 0))[2])
-    for timing, link, first, first_waits, second, second_waits in links:
+
+    def partners_wait():
+        for timing, link, first, first_waits, second, second_waits in links:
+            for _ in range(12):
+                got = timing(link)
+                if got is None:
+                    break
+                k1, k2, t1, t2, lo, hi = got
+                if t2 - t1 < lo and problem.players[second].id not in reused_ids:
+                    if _insert_token(ctx, grammar, players, second, k2, second_waits,
+                                     rng) is None:
+                        break
+                elif t2 - t1 > hi and problem.players[first].id not in reused_ids:
+                    if _insert_token(ctx, grammar, players, first, k1, first_waits,
+                                     rng) is None:
+                        break
+                else:
+                    break
+
+    partners_wait()
+    if wait_for_steps(ctx, grammar, players, reused_ids, rng):
+        partners_wait()          # a delayed screen or pass: its partner follows
+
+
+STEP_WAITS = {"offense": ("idle", "walk"), "defense": ("guard",)}
+
+
+def wait_for_steps(ctx, grammar, players: list, reused_ids, rng) -> bool:
+    """Greedy start for the step order: the owners of an element that would start before
+    an element of an earlier step ends wait first (an idle, or a guard for a defender,
+    before its event or before it sets off on its path), until the order holds with half
+    the tolerance to spare. True when anything waited. Without it a second screen of a
+    later step (the back screen of the Spain pick and roll) came 20-25 frames before the
+    first one, and no chain inserted the wait within 25 rounds."""
+    from .timing import element_span, problem_pace
+    problem, feats = ctx.problem, ctx.features
+    pace, fps = problem_pace(problem, feats), feats.fps
+    waited = False
+    for before, after in problem.precedence:
+        owners_b = {p for p, _ in problem.element_owner.get(before, [])}
+        owners_a = problem.element_owner.get(after, [])
+        if not owners_a or not owners_b or owners_b & {p for p, _ in owners_a}:
+            continue
         for _ in range(12):
-            got = timing(link)
-            if got is None:
+            sa = element_span(problem, players, before, pace, fps)
+            sb = element_span(problem, players, after, pace, fps)
+            if sa is None or sb is None or sa.hi_e - sb.lo_e <= 0.5 * ctx.tol.order_frames:
                 break
-            k1, k2, t1, t2, lo, hi = got
-            if t2 - t1 < lo and problem.players[second].id not in reused_ids:
-                if _insert_token(ctx, grammar, players, second, k2, second_waits, rng) is None:
-                    break
-            elif t2 - t1 > hi and problem.players[first].id not in reused_ids:
-                if _insert_token(ctx, grammar, players, first, k1, first_waits, rng) is None:
-                    break
-            else:
+            moved = False
+            for p, where in owners_a:
+                spec, st = problem.players[p], players[p]
+                if spec.id in reused_ids:
+                    continue
+                if where < 0:
+                    k = int(st.anchor_tok[-1 - where])
+                else:
+                    k = st.segment_tokens(where)[0]
+                if k < 0:
+                    continue
+                if _insert_token(ctx, grammar, players, p, k, STEP_WAITS.get(spec.team, ()),
+                                 rng) is not None:
+                    moved = True
+            if not moved:
                 break
+            waited = True
+    return waited
 
 
 COVER_TERMINALS = {"offense": ("idle", "walk", "dribble", "pivot_left", "pivot_right"),
