@@ -382,9 +382,10 @@ STEP_WAITS = {"offense": ("idle", "walk"), "defense": ("guard",)}
 
 
 def wait_for_steps(ctx, grammar, players: list, reused_ids, rng) -> bool:
-    """Greedy start for the step order: the owners of an element that would start before
-    an element of an earlier step ends wait first (an idle, or a guard for a defender,
-    before its event or before it sets off on its path), until the order holds with half
+    """Greedy start for the step order: the owners of an event element (a screen, a pass)
+    that would happen before an element of an earlier step ends wait first (an idle, or a
+    guard for a defender, before the event; moves are left to the order factor's guided
+    pace: waiting before a double team's runs took seed 0 from 2 rounds to 27), until the order holds with half
     the tolerance to spare. True when anything waited. Without it a second screen of a
     later step (the back screen of the Spain pick and roll) came 20-25 frames before the
     first one, and no chain inserted the wait within 25 rounds."""
@@ -407,10 +408,9 @@ def wait_for_steps(ctx, grammar, players: list, reused_ids, rng) -> bool:
                 spec, st = problem.players[p], players[p]
                 if spec.id in reused_ids:
                     continue
-                if where < 0:
-                    k = int(st.anchor_tok[-1 - where])
-                else:
-                    k = st.segment_tokens(where)[0]
+                if where >= 0:
+                    continue         # a move: the order factor's guided pace times it
+                k = int(st.anchor_tok[-1 - where])
                 if k < 0:
                     continue
                 if _insert_token(ctx, grammar, players, p, k, STEP_WAITS.get(spec.team, ()),
