@@ -41,6 +41,25 @@ from motion_grammar_addon.progress import Progress  # noqa: E402
 
 SHARED = REPO.parent / "shared" / "mocap"
 SOURCES = [SHARED / "snu_basketball", SHARED / "snu_cmu69_retarget"]
+# unlabelled takes of the 31-joint CMU skeleton, retargeted onto the SNU skeleton for the
+# autoencoder (``--unlabelled cmu``)
+CMU_SOURCES = [SHARED / "cmu_mb2", SHARED / "cmu16_30fps_cm"]
+
+
+def unlabelled_takes(name: str, skeleton) -> list:
+    """The extra unlabelled takes ``--unlabelled`` names ("" none, "cmu")."""
+    if not name:
+        return []
+    if name != "cmu":
+        raise SystemExit(f"unknown --unlabelled {name!r}; use cmu")
+    from motion_grammar_addon.embedding.corpus import load_retargeted
+    t0 = time.perf_counter()
+    takes = load_retargeted(CMU_SOURCES, skeleton)
+    logging.getLogger("bench").info("retargeted %d CMU takes (%d frames) onto the SNU "
+                                    "skeleton in %.1f s", len(takes),
+                                    sum(len(t.labels) for t in takes),
+                                    time.perf_counter() - t0)
+    return takes
 LABELS = {"thesis_ae": "thesis heads, AE features", "thesis_pca": "thesis heads, PCA features",
           "velocity": "velocity-minimum segmenter", "temporal_grammar":
           "temporal head + grammar decoding", "temporal_no_grammar": "  - grammar (spans "
@@ -50,7 +69,12 @@ LABELS = {"thesis_ae": "thesis heads, AE features", "thesis_pca": "thesis heads,
           "temporal_gru": "  temporal head + bidirectional GRU",
           "temporal_no_root": "  - root motion input", "temporal_no_augment":
           "  - mirroring and speed changes", "temporal_no_balance": "  - class balancing",
-          "temporal_pca": "  temporal head on PCA features"}
+          "temporal_pca": "  temporal head on PCA features",
+          "tcn_plain": "dilated TCN alone (no augmentation, balancing, grammar)",
+          "tcn_mirror": "  + mirroring", "tcn_mirror_speed": "  + mirroring + speed changes",
+          "temporal_self_training": "  temporal head + grammar + self-training",
+          "temporal_labelled_25": "  temporal head + grammar, 25 % of the labelled takes",
+          "temporal_labelled_50": "  temporal head + grammar, 50 % of the labelled takes"}
 
 
 SHIPPED_HEAD = ""          # the head settings of the shipped model (docs/embedding.md)
@@ -117,13 +141,17 @@ def run_cv(args) -> int:
                                   seed=args.seed),
                    head=head_options(args.head, epochs=args.head_epochs, seed=args.seed),
                    methods=tuple(args.methods.split(",")) if args.methods else DEFAULT_METHODS,
-                   progress=_print, cache=args.out / "fold_autoencoders")
+                   progress=_print, cache=args.out / "fold_autoencoders",
+                   unlabelled=unlabelled_takes(args.unlabelled, takes[0].motion.skeleton),
+                   unlabelled_tag=args.unlabelled)
     t0 = time.perf_counter()
     summary = cross_validate(takes, terminals, cfg)
     summary["seconds"] = round(time.perf_counter() - t0, 1)
     summary["config"] = {"folds": args.folds, "ae_epochs": args.ae_epochs,
                          "stride": args.stride, "head_epochs": args.head_epochs,
-                         "seed": args.seed, "head": args.head, "load": os.getloadavg()}
+                         "seed": args.seed, "head": args.head, "load": os.getloadavg(),
+                         "unlabelled": args.unlabelled,
+                         "unlabelled_frames": sum(len(t.labels) for t in cfg.unlabelled)}
     print(f"folds (held-out sessions): {summary['folds']}")
     print(table(summary))
     print("\nreconstruction MSE on held-out sessions (mean ± spread over folds)")
@@ -137,6 +165,43 @@ def run_cv(args) -> int:
              if m in summary["methods"]]
     confusion_figure(summary, shown, args.out / "embedding_confusion.png")
     print(f"\n{summary['seconds']} s; report {args.out / 'embedding_cv.json'}")
+    return 0
+
+
+def run_recon(args) -> int:
+    """Reconstruction of held-out sessions (table 4.1's measure, standardised MSE) by
+    autoencoders trained with different settings against PCA fitted on the same frames;
+    ``--variants`` is ``key=value,...;key=value,...`` of ``TrainConfig`` fields."""
+    import dataclasses
+    from motion_grammar_addon.embedding.corpus import session_of
+    from motion_grammar_addon.embedding.evaluate import reconstruction_table
+    from motion_grammar_addon.embedding.train import train_autoencoder_model
+    takes, terminals = load_corpus(SOURCES)
+    extra = unlabelled_takes(args.unlabelled, takes[0].motion.skeleton)
+    rows = []
+    for held_text in args.held.split(";"):
+        held = set(held_text.split(","))
+        train = [t for t in takes if session_of(t) not in held] + extra
+        test = [t for t in takes if session_of(t) in held]
+        for variant in args.variants.split(";"):
+            settings = {k: (float(v) if "." in v or "e-" in v else int(v)) for k, _, v in
+                        (item.partition("=") for item in filter(None, variant.split(",")))}
+            cfg = dataclasses.replace(TrainConfig(seed=args.seed), **settings)
+            t0 = time.process_time()
+            model = train_autoencoder_model(train, terminals, cfg)
+            cpu = time.process_time() - t0
+            table = reconstruction_table(model, train, test)
+            fit = reconstruction_table(model, train, train[::7])
+            ae = next(k for k in table if k.startswith("autoencoder"))
+            rows.append({"held_out": sorted(held), "settings": settings, "cpu_seconds":
+                         round(cpu, 1), "held_out_mse": table, "training_mse": fit})
+            print(f"held out {','.join(sorted(held))} {variant or 'defaults'}: autoencoder "
+                  f"{table[ae]:.4f} (training {fit[ae]:.4f}); PCA-2 "
+                  f"{table['PCA (2 components)']:.4f} PCA-6 {table['PCA (6 components)']:.4f} "
+                  f"(training {fit['PCA (6 components)']:.4f}) PCA-7 "
+                  f"{table['PCA (7 components)']:.4f}; {cpu:.0f} s CPU", flush=True)
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "embedding_reconstruction.json").write_text(json.dumps(rows, indent=1))
     return 0
 
 
@@ -241,7 +306,17 @@ def main() -> int:
     cv.add_argument("--head", default="", help="temporal head settings key=value,... "
                     "(HeadConfig fields; tuples with /, e.g. dilations=1/2/4/8)")
     cv.add_argument("--out", type=Path, default=REPO / "bench" / "out")
+    cv.add_argument("--unlabelled", default="", help="cmu: add the CMU takes, retargeted "
+                    "onto the SNU skeleton, to every fold's autoencoder")
     cv.set_defaults(run=run_cv)
+    recon = sub.add_parser("recon", help="reconstruction by autoencoder settings vs PCA")
+    recon.add_argument("--held", default="s_009;s_003", help="held-out sessions: "
+                       "a,b;c (one study per group)")
+    recon.add_argument("--variants", default="epochs=2,frame_stride=4;epochs=8,frame_stride=2")
+    recon.add_argument("--seed", type=int, default=0)
+    recon.add_argument("--unlabelled", default="")
+    recon.add_argument("--out", type=Path, default=REPO / "bench" / "out")
+    recon.set_defaults(run=run_recon)
     ship = sub.add_parser("ship")
     ship.add_argument("--save", type=Path, default=REPO / "motion_grammar_addon" / "data" /
                       "embedding" / "snu_basketball.mgemb")

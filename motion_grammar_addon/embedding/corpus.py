@@ -166,6 +166,32 @@ def load_corpus(sources: list[Path], terminals: list[str] | None = None,
     return takes, names
 
 
+def load_retargeted(sources: list[Path], skeleton, progress: ProgressFn | None = None,
+                    cancel: CancelToken | None = None) -> list[Take]:
+    """Unlabelled takes of other skeletons (plain folders of BVH files, e.g. the CMU
+    takes) carried onto ``skeleton`` by the engine's retargeting
+    (``retarget.onto_skeleton``): more frames for the autoencoder, which learns from every
+    frame labelled or not, while one model still serves one skeleton. Takes already of
+    ``skeleton`` are read as they are."""
+    from ..retarget.onto_skeleton import retarget_motion
+    files = [f for source in sources for f in _bvh_files(Path(source))]
+    signature = skeleton_signature(skeleton)
+    takes = []
+    for k, path in enumerate(files):
+        if cancel is not None and cancel.cancelled:
+            raise Cancelled("retargeting takes")
+        motion = prepare_motion(read_bvh(path))
+        if skeleton_signature(motion.skeleton) != signature:
+            motion = retarget_motion(motion, skeleton)
+        n = motion.num_frames
+        takes.append(Take(path.stem, take_group(path.stem), motion, pose_features(motion),
+                          np.full(n, -1, dtype=np.int64), np.full(n, np.nan, dtype=np.float32),
+                          [], root_features(motion)))
+        if progress:
+            progress(Progress(f"retargeted {path.name}", (k + 1) / len(files), "retargeting"))
+    return takes
+
+
 def split_takes(takes: list[Take], holdout: float = 0.15, seed: int = 0,
                 ) -> tuple[list[Take], list[Take]]:
     """Hold out about ``holdout`` of the labelled takes, whole takes with all their players."""

@@ -35,10 +35,18 @@ from .train import (fit_head, with_head, min_clip_frames, train_autoencoder_mode
 
 log = logging.getLogger(__name__)
 METRICS = SCORES
+# the ablation ladder (docs/embedding.md): each row adds one part to the one above, from
+# the bare dilated convolutions to the shipped head with grammar decoding
+LADDER = ("tcn_plain", "tcn_mirror", "tcn_mirror_speed", "temporal_no_grammar",
+          "temporal_grammar")
 ALL_METHODS = ("thesis_ae", "thesis_pca", "velocity", "temporal_grammar", "temporal_no_grammar",
                "temporal_frame_viterbi", "temporal_gru", "temporal_no_root", "temporal_no_augment",
-               "temporal_no_balance", "temporal_pca")
-DEFAULT_METHODS = tuple(m for m in ALL_METHODS if m != "temporal_no_balance")  # time
+               "temporal_no_balance", "temporal_pca", "tcn_plain", "tcn_mirror",
+               "tcn_mirror_speed", "temporal_self_training", "temporal_labelled_25",
+               "temporal_labelled_50")
+DEFAULT_METHODS = ("thesis_ae", "thesis_pca", "velocity", "temporal_grammar",
+                   "temporal_no_grammar", "temporal_frame_viterbi", "temporal_gru",
+                   "temporal_no_root", "temporal_no_augment", "temporal_pca")
 
 
 def session_folds(takes: list[Take], k: int) -> list[list[str]]:
@@ -67,6 +75,10 @@ class CVConfig:
     grammar: str = "basketball"
     progress: ProgressFn | None = None
     cache: Path | None = None       # fold autoencoders saved here, reused by identical runs
+    # unlabelled takes of other sources (the CMU takes retargeted onto the corpus skeleton,
+    # ``corpus.load_retargeted``) added to every fold's autoencoder training, labels unused
+    unlabelled: list[Take] = field(default_factory=list)
+    unlabelled_tag: str = ""        # names them in the cache file names
 
 
 def _thesis_heads(x_train: list[np.ndarray], train: list[Take], classes: int,
@@ -97,11 +109,13 @@ def _fold_autoencoder(train: list[Take], terminals: list[str], held: list[str],
     path = None
     if cfg.cache is not None:
         a = cfg.ae
+        extra = f"_u{cfg.unlabelled_tag}" if cfg.unlabelled else ""
         path = Path(cfg.cache) / (f"ae_{'-'.join(held)}_e{a.epochs}_s{a.frame_stride}_"
-                                  f"r{a.seed}_c{a.code_size}.mgemb")
+                                  f"r{a.seed}_c{a.code_size}{extra}.mgemb")
         if path.is_file():
             return load_model(path)
-    base = train_autoencoder_model(train, terminals, cfg.ae, cfg.grammar)
+    base = train_autoencoder_model(list(train) + list(cfg.unlabelled), terminals, cfg.ae,
+                                   cfg.grammar)
     if path is not None:
         base.save(path)
     return base
@@ -165,12 +179,33 @@ class _Fold:
                 self.terminals, seen=self.seen)
         return rows
 
+    def labelled_share(self, share: float) -> tuple[list[Take], list[Take]]:
+        """Whole takes (all players) of the fit and validation takes holding about ``share``
+        of their labelled frames, drawn at random (the learning curve)."""
+        rng = np.random.default_rng(self.cfg.ae.seed)
+        out = []
+        for takes in (self.fit, self.val):
+            groups = sorted({t.group for t in takes})
+            rng.shuffle(groups)
+            frames = {g: sum(int((t.labels >= 0).sum()) for t in takes if t.group == g)
+                      for g in groups}
+            total, chosen, have = sum(frames.values()), set(), 0
+            for g in groups:
+                if have >= share * total:
+                    break
+                chosen.add(g)
+                have += frames[g]
+            out.append([t for t in takes if t.group in chosen])
+        return out[0], out[1]
+
     def temporal(self, name: str, augment: bool = True, balance: bool = True,
-                 pca_input: bool = False, root: bool = True, **head):
+                 pca_input: bool = False, root: bool = True, share: float = 1.0, **head):
         """A temporal head trained on this fold: (model, its input per take, info);
-        ``head``: ``HeadConfig`` settings that differ from the run's."""
+        ``head``: ``HeadConfig`` settings that differ from the run's; ``share``: of the
+        labelled takes (whole takes at random; the learning curve)."""
         hcfg = replace(self.cfg.head, balance=balance, progress=None, **head)
         model = replace(self.base, root_inputs=root)
+        fit, val = self.labelled_share(share) if share < 1 else (self.fit, self.val)
         t0 = time.perf_counter()
         if pca_input:
             def feat_of(t: Take) -> np.ndarray:
@@ -184,8 +219,9 @@ class _Fold:
         else:
             def feat_of(t: Take) -> np.ndarray:
                 return model.head_input(t.features, t.root)
-            trained, info = fit_head(model, self.fit, self.val, self.terminals, hcfg, augment,
+            trained, info = fit_head(model, fit, val, self.terminals, hcfg, augment,
                                      unlabelled=self.train if hcfg.self_training else ())
+            info["labelled_frames"] = int(sum((t.labels >= 0).sum() for t in fit + val))
         self.timings[name] = time.perf_counter() - t0
         log.info("fold %s: %s trained in %.0f s (%s)", self.sessions, name,
                  self.timings[name], info)
@@ -206,11 +242,19 @@ class _Fold:
         return score_proposals(self.held, propose, self.terminals, seen=self.seen)
 
 
-TEMPORAL_ABLATIONS = (("temporal_gru", {"recurrent": True}),
-                      ("temporal_no_root", {"root": False}),
-                      ("temporal_no_augment", {"augment": False}),
-                      ("temporal_no_balance", {"balance": False}),
-                      ("temporal_pca", {"pca_input": True}))
+# (method, the head's training settings that differ from the run's, decoding settings)
+TEMPORAL_ABLATIONS = (("temporal_gru", {"recurrent": True}, {}),
+                      ("temporal_no_root", {"root": False}, {}),
+                      ("temporal_no_augment", {"augment": False}, {}),
+                      ("temporal_no_balance", {"balance": False}, {}),
+                      ("temporal_pca", {"pca_input": True}, {}),
+                      ("temporal_self_training", {"self_training": 1}, {}),
+                      ("tcn_plain", {"augment": False, "balance": False}, {"grammar": False}),
+                      ("tcn_mirror", {"balance": False, "speed_changes": False},
+                       {"grammar": False}),
+                      ("tcn_mirror_speed", {"balance": False}, {"grammar": False}),
+                      ("temporal_labelled_25", {"share": 0.25}, {}),
+                      ("temporal_labelled_50", {"share": 0.5}, {}))
 
 
 def run_fold(takes: list[Take], terminals: list[str], held_sessions: list[str],
@@ -219,8 +263,8 @@ def run_fold(takes: list[Take], terminals: list[str], held_sessions: list[str],
     fold = _Fold(takes, terminals, held_sessions, cfg)
     out: dict = {"held_out_sessions": held_sessions, "timings": fold.timings,
                  "coverage": label_coverage(fold.labelled, fold.held),
-                 "reconstruction_mse": reconstruction_table(fold.base, fold.train,
-                                                            fold.held)}
+                 "reconstruction_mse": reconstruction_table(
+                     fold.base, fold.train + list(cfg.unlabelled), fold.held)}
     methods = set(cfg.methods)
     scores = fold.thesis_rows(methods)
     if methods & {"temporal_grammar", "temporal_no_grammar", "temporal_frame_viterbi"}:
@@ -234,10 +278,10 @@ def run_fold(takes: list[Take], terminals: list[str], held_sessions: list[str],
             model.save(Path(cfg.cache).parent / f"temporal_{'-'.join(held_sessions)}.mgemb")
         if "thesis_ae" in methods:
             scores["temporal_ensemble"] = fold.score(model, feat_of, ensemble=True)
-    for name, kwargs in TEMPORAL_ABLATIONS:
+    for name, kwargs, decoding in TEMPORAL_ABLATIONS:
         if name in methods:
             model, feat_of, out[name] = fold.temporal(name, **kwargs)
-            scores[name] = fold.score(model, feat_of)
+            scores[name] = fold.score(model, feat_of, **decoding)
             if cfg.cache is not None:
                 model.save(Path(cfg.cache).parent /
                            f"{name}_{'-'.join(held_sessions)}.mgemb")
@@ -281,5 +325,7 @@ def cross_validate(takes: list[Take], terminals: list[str], cfg: CVConfig) -> di
     summary["timings"] = [{k: round(v, 1) for k, v in r["timings"].items()} for r in results]
     summary["temporal_head"] = [r.get("temporal_head") for r in results]
     summary["temporal_gru_head"] = [r.get("temporal_gru") for r in results]
+    summary["heads"] = {name: [r.get(name) for r in results] for name, _, _ in
+                        TEMPORAL_ABLATIONS if name in cfg.methods}
     summary["terminals"] = terminals
     return summary

@@ -220,6 +220,8 @@ class HeadConfig:
     chunk: int = 128               # frames per training crop (about 4 s)
     batch: int = 16
     balance: bool = True           # class weights (1 / sqrt frequency)
+    mirror: bool = True            # augmentation: left/right mirrored copies
+    speed_changes: bool = True     # augmentation: copies at 0.8 and 1.25 times the speed
     boundary_sigma: float = 1.5
     seed: int = 0
     threads: int = 1

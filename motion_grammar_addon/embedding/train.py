@@ -32,13 +32,15 @@ def normalisation(frames: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def take_sequences(model: EmbeddingModel, take: Take, terminals: list[str],
-                   augment: bool = True, speeds: tuple[float, ...] = SPEEDS) -> list[Sequence]:
-    """The take as head input, original first, then mirrored and speed-changed copies."""
+                   augment: bool = True, speeds: tuple[float, ...] = SPEEDS,
+                   mirror: bool = True) -> list[Sequence]:
+    """The take as head input, original first, then its mirrored copy (``mirror``) and
+    the speed-changed copies of both (``speeds``; none with ``augment`` False)."""
     feats = model.head_input(take.features, take.root)
     out = [Sequence(feats, take.labels, take.clips)]
     if not augment:
         return out
-    mirror = mirror_map(take.motion.skeleton)
+    mirror = mirror_map(take.motion.skeleton) if mirror else None
     bases = [(feats, take.labels, take.clips)]
     if mirror is not None:
         root = None
@@ -176,9 +178,10 @@ def fit_head(model: EmbeddingModel, fit: list[Take], val: list[Take], terminals:
     the unlabelled frames of ``unlabelled`` (grammar decoding; clips of confidence at least
     ``cfg.pseudo_confidence``) and a fresh head is trained with those pseudo-labels beside
     the real ones (``cfg.pseudo_share`` of the crops)."""
-    versions = [take_sequences(model, t, terminals, augment) for t in fit]
+    speeds = SPEEDS if cfg.speed_changes else ()
+    versions = [take_sequences(model, t, terminals, augment, speeds, cfg.mirror) for t in fit]
     val_seqs = [take_sequences(model, t, terminals, False)[0] for t in val]
-    refit = [take_sequences(model, t, terminals, augment) for t in val]
+    refit = [take_sequences(model, t, terminals, augment, speeds, cfg.mirror) for t in val]
     head, info = train_temporal_head(versions, val_seqs, len(terminals), cfg, refit=refit)
     model = with_head(model, head, cfg.dilations)
     model.min_frames = min_clip_frames(fit + val, terminals)
