@@ -163,7 +163,8 @@ def run_cv(args) -> int:
     (args.out / "embedding_cv.json").write_text(json.dumps(summary, indent=1))
     shown = [m for m in ("thesis_ae", "thesis_pca", "temporal_grammar")
              if m in summary["methods"]]
-    confusion_figure(summary, shown, args.out / "embedding_confusion.png")
+    if shown:
+        confusion_figure(summary, shown, args.out / "embedding_confusion.png")
     print(f"\n{summary['seconds']} s; report {args.out / 'embedding_cv.json'}")
     return 0
 
