@@ -78,6 +78,7 @@ LABELS = {"thesis_ae": "thesis heads, AE features", "thesis_pca": "thesis heads,
 
 
 SHIPPED_HEAD = ""          # the head settings of the shipped model (docs/embedding.md)
+SHIPPED_UNLABELLED = ""    # extra unlabelled takes of the shipped model's autoencoder
 
 
 def _print(report: Progress) -> None:
@@ -214,6 +215,7 @@ def run_ship(args) -> int:
     takes, terminals = load_corpus(SOURCES)
     held = set(args.hold_out.split(",")) if args.hold_out else set()
     train = [t for t in takes if session_of(t) not in held]
+    train += unlabelled_takes(args.unlabelled, takes[0].motion.skeleton)
     cfg = TrainConfig(epochs=args.ae_epochs, frame_stride=args.stride, seed=args.seed,
                       progress=_print)
     t0, c0 = time.perf_counter(), time.process_time()
@@ -291,6 +293,9 @@ def _ship_settings(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--head", default=SHIPPED_HEAD,
                         help="temporal head settings, as for cv")
     parser.add_argument("--no-balance", action="store_true")
+    parser.add_argument("--unlabelled", default=SHIPPED_UNLABELLED,
+                        help="cmu: the CMU takes retargeted onto the SNU skeleton join the "
+                        "autoencoder's frames; '' none")
 
 
 def main() -> int:

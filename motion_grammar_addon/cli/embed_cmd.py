@@ -38,6 +38,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     train.add_argument("--grammar", default="basketball",
                        help="grammar whose transitions constrain decoding")
     train.add_argument("--threads", type=int, default=1)
+    train.add_argument("--retarget", type=Path, action="extend", nargs="+", default=[],
+                       metavar="DIR", help="folders of unlabelled BVH takes of other "
+                       "skeletons (e.g. CMU), retargeted onto the sources' skeleton for the "
+                       "autoencoder")
     train.set_defaults(handler=_train)
 
     evaluate = cmds.add_parser("evaluate", help="score a model on labelled takes it never saw")
@@ -92,7 +96,8 @@ def _train(args: argparse.Namespace) -> int:
                       threads=args.threads, frame_stride=args.stride, progress=_progress)
     head = HeadConfig(epochs=args.head_epochs, seed=args.seed, threads=args.threads)
     model, held = train_from_sources(args.source, cfg, holdout=args.holdout, head_cfg=head,
-                                     augment=not args.no_augment, grammar=args.grammar)
+                                     augment=not args.no_augment, grammar=args.grammar,
+                                     retargeted=args.retarget)
     model.save(args.out)
     print(json.dumps({"model": str(args.out), "frames": model.info["frames"],
                       "terminals": model.terminals, "seconds": model.info["seconds"],

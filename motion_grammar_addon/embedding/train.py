@@ -13,7 +13,7 @@ from ..errors import LibraryError
 from ..progress import sub_progress
 from .augment import change_speed, mirror_clips, mirror_labels, mirror_map, mirror_pose_features
 from .bundle import EmbeddingModel
-from .corpus import Take, load_corpus, session_of, split_takes
+from .corpus import Take, load_corpus, load_retargeted, session_of, split_takes
 from .decode import allowed_transitions
 from .evaluate import choose_boundary_smooth
 from .frames import ROOT_MIRRORED, ROOT_SWAPPED, ROOT_VELOCITIES, skeleton_signature
@@ -267,11 +267,17 @@ def transitions_for(grammar: str, terminals: list[str]) -> np.ndarray:
 
 def train_from_sources(sources: list[Path], cfg: TrainConfig, holdout: float = 0.0,
                        head_cfg: HeadConfig | None = None, augment: bool = True,
-                       grammar: str = "basketball") -> tuple[EmbeddingModel, list[Take]]:
-    """Read the sources, hold out ``holdout`` of the labelled takes (whole takes), train."""
+                       grammar: str = "basketball", retargeted: list[Path] | tuple = (),
+                       ) -> tuple[EmbeddingModel, list[Take]]:
+    """Read the sources, hold out ``holdout`` of the labelled takes (whole takes), train;
+    the BVH files of the ``retargeted`` folders (other skeletons, e.g. CMU) are carried onto
+    the sources' skeleton and join the autoencoder's unlabelled frames."""
     takes, terminals = load_corpus(sources, progress=sub_progress(cfg.progress, 0.0, 0.0),
                                    cancel=cfg.cancel)
     train, held = split_takes(takes, holdout, cfg.seed) if holdout > 0 else (takes, [])
+    if retargeted:
+        train = train + load_retargeted(list(retargeted), takes[0].motion.skeleton,
+                                        cancel=cfg.cancel)
     model = train_model(train, terminals, cfg, head_cfg, grammar, augment)
     model.info["held_out"] = sorted({t.group for t in held})
     return model, held

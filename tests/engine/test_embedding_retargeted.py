@@ -106,3 +106,40 @@ def test_mirroring_and_speed_changes_switch_separately(shared_mocap):
     assert [len(s.labels) for s in sped] == [n] + [len(np.arange(0, n - 1 + 1e-9, s))
                                                    for s in SPEEDS]
     assert len(take_sequences(model, take, terminals, augment=False)) == 1
+
+
+def test_embed_train_takes_cmu_folders_as_retargeted_unlabelled_frames(shared_mocap, tmp_path):
+    """``embed train --retarget DIR``: the CMU takes (another skeleton, refused as a
+    source) join the autoencoder's frames on the SNU skeleton; the model still serves the
+    SNU skeleton only."""
+    pytest.importorskip("torch")
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+    from motion_grammar_addon.embedding.bundle import load_model
+    snu = shared_mocap / "snu_basketball"
+    root = tmp_path / "tiny_snu"
+    (root / "motion").mkdir(parents=True)
+    (root / "annotation").mkdir()
+    for bvh in sorted((snu / "motion").glob("s_004_1_*.bvh")):
+        (root / "motion" / bvh.name).write_bytes(bvh.read_bytes())
+    (root / "annotation" / "s_004_1.lab").write_bytes((snu / "annotation" / "s_004_1.lab")
+                                                      .read_bytes())
+    cmu = tmp_path / "cmu"
+    cmu.mkdir()
+    (cmu / "06_05.bvh").write_bytes((shared_mocap / "cmu_mb2" / "06_05.bvh").read_bytes())
+    out = tmp_path / "m.mgemb"
+    repo = Path(__file__).resolve().parents[2]
+    run = subprocess.run([sys.executable, "-m", "motion_grammar_addon", "embed", "train",
+                          "--source", str(root), "--retarget", str(cmu), "--out", str(out),
+                          "--epochs", "1", "--stride", "8", "--head-epochs", "2"],
+                         capture_output=True, text=True, timeout=600, cwd=repo)
+    assert run.returncode == 0, run.stderr[-2000:]
+    model = load_model(out)
+    snu_frames = sum(read_bvh(p).num_frames for p in (root / "motion").glob("*.bvh"))
+    assert json.loads(run.stdout.strip().splitlines()[-1])["frames"] == model.info["frames"]
+    assert model.info["frames"] == snu_frames + prepare_motion(read_bvh(cmu / "06_05.bvh")
+                                                               ).num_frames
+    assert "06_05" in model.info["takes"]
+    model.check_skeleton(read_bvh(next((root / "motion").glob("*.bvh"))).skeleton)
