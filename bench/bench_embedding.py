@@ -170,6 +170,26 @@ def run_cv(args) -> int:
     return 0
 
 
+def run_table(args) -> int:
+    """The methods of one or more ``cv`` reports (``embedding_cv.json``) as one markdown
+    table: mean ± spread over folds, frame accuracy per fold in brackets."""
+    print("| method | report | frame accuracy [per fold] | boundary F1 | clip precision | "
+          "clip recall | accuracy, seen terminals |")
+    print("|---|---|---|---|---|---|---|")
+    for path in args.reports:
+        summary = json.loads(Path(path).read_text())
+        for name, row in summary["methods"].items():
+            if args.methods and name not in args.methods.split(","):
+                continue
+            folds = " ".join(f"{v:.3f}" for v in row["frame_accuracy"]["folds"])
+            cells = " | ".join(f"{row[m]['mean']:.3f} ± {row[m]['std']:.3f}"
+                               for m in METRICS[:5])
+            first, _, rest = cells.partition(" | ")
+            print(f"| {LABELS.get(name, name).strip(' -+')} | {Path(path).parent.name} | "
+                  f"{first} [{folds}] | {rest} |")
+    return 0
+
+
 def run_recon(args) -> int:
     """Reconstruction of held-out sessions (table 4.1's measure, standardised MSE) by
     autoencoders trained with different settings against PCA fitted on the same frames;
@@ -315,6 +335,10 @@ def main() -> int:
     cv.add_argument("--unlabelled", default="", help="cmu: add the CMU takes, retargeted "
                     "onto the SNU skeleton, to every fold's autoencoder")
     cv.set_defaults(run=run_cv)
+    tab = sub.add_parser("table", help="cv reports as one markdown table")
+    tab.add_argument("reports", nargs="+", type=Path)
+    tab.add_argument("--methods", default="")
+    tab.set_defaults(run=run_table)
     recon = sub.add_parser("recon", help="reconstruction by autoencoder settings vs PCA")
     recon.add_argument("--held", default="s_009;s_003", help="held-out sessions: "
                        "a,b;c (one study per group)")
