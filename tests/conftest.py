@@ -27,3 +27,18 @@ def shared_mocap() -> Path:
             raise RuntimeError(f"CI needs the shared motion capture at {SHARED_MOCAP}")
         pytest.skip(f"no shared motion capture at {SHARED_MOCAP}")
     return SHARED_MOCAP
+
+
+@pytest.fixture()
+def tiny_snu(tmp_path, shared_mocap) -> Path:
+    """Two SNU players of one take with their .lab, copied in the SNU layout (training
+    tests in the engine and in Blender)."""
+    snu = shared_mocap / "snu_basketball"
+    root = tmp_path / "tiny_snu"
+    (root / "motion").mkdir(parents=True)
+    (root / "annotation").mkdir()
+    for bvh in sorted((snu / "motion").glob("s_004_1_*.bvh")):
+        (root / "motion" / bvh.name).write_bytes(bvh.read_bytes())
+    (root / "annotation" / "s_004_1.lab").write_bytes((snu / "annotation" / "s_004_1.lab")
+                                                      .read_bytes())
+    return root

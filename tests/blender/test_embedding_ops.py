@@ -296,20 +296,6 @@ def test_relabel_offers_the_grammars_terminals(mg, ops):
 
 
 # ------------------------------------------------------------------ training
-@pytest.fixture()
-def tiny_snu(tmp_path, shared_mocap) -> Path:
-    """Two SNU players of one take with their .lab, copied in the SNU layout."""
-    snu = shared_mocap / "snu_basketball"
-    root = tmp_path / "tiny_snu"
-    (root / "motion").mkdir(parents=True)
-    (root / "annotation").mkdir()
-    for bvh in sorted((snu / "motion").glob("s_004_1_*.bvh")):
-        (root / "motion" / bvh.name).write_bytes(bvh.read_bytes())
-    (root / "annotation" / "s_004_1.lab").write_bytes((snu / "annotation" / "s_004_1.lab")
-                                                      .read_bytes())
-    return root
-
-
 @needs_torch
 def test_train_in_background_on_the_library_sources(tiny_snu, snu_take, tmp_path, mg, ops,
                                                     jobs):

@@ -108,7 +108,8 @@ def test_mirroring_and_speed_changes_switch_separately(shared_mocap):
     assert len(take_sequences(model, take, terminals, augment=False)) == 1
 
 
-def test_embed_train_takes_cmu_folders_as_retargeted_unlabelled_frames(shared_mocap, tmp_path):
+def test_embed_train_takes_cmu_folders_as_retargeted_unlabelled_frames(shared_mocap, tmp_path,
+                                                                      tiny_snu):
     """``embed train --retarget DIR``: the CMU takes (another skeleton, refused as a
     source) join the autoencoder's frames on the SNU skeleton; the model still serves the
     SNU skeleton only."""
@@ -118,14 +119,7 @@ def test_embed_train_takes_cmu_folders_as_retargeted_unlabelled_frames(shared_mo
     import sys
     from pathlib import Path
     from motion_grammar_addon.embedding.bundle import load_model
-    snu = shared_mocap / "snu_basketball"
-    root = tmp_path / "tiny_snu"
-    (root / "motion").mkdir(parents=True)
-    (root / "annotation").mkdir()
-    for bvh in sorted((snu / "motion").glob("s_004_1_*.bvh")):
-        (root / "motion" / bvh.name).write_bytes(bvh.read_bytes())
-    (root / "annotation" / "s_004_1.lab").write_bytes((snu / "annotation" / "s_004_1.lab")
-                                                      .read_bytes())
+    root = tiny_snu
     cmu = tmp_path / "cmu"
     cmu.mkdir()
     (cmu / "06_05.bvh").write_bytes((shared_mocap / "cmu_mb2" / "06_05.bvh").read_bytes())
