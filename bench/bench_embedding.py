@@ -62,8 +62,8 @@ def unlabelled_takes(name: str, skeleton) -> list:
     return takes
 LABELS = {"thesis_ae": "thesis heads, AE features", "thesis_pca": "thesis heads, PCA features",
           "velocity": "velocity-minimum segmenter", "temporal_grammar":
-          "temporal head + grammar decoding", "temporal_no_grammar": "  - grammar (spans "
-          "labelled alone)", "temporal_frame_viterbi": "  frame-level grammar Viterbi",
+          "temporal head + grammar decoding (shipped)", "temporal_no_grammar":
+          "TCN + mirroring + speed + balancing, no grammar", "temporal_frame_viterbi": "  frame-level grammar Viterbi",
           "temporal_ensemble": "  averaged with the thesis classifier",
           "temporal_transitions_only": "  grammar transitions, no minimum lengths",
           "temporal_gru": "  temporal head + bidirectional GRU",
@@ -71,7 +71,7 @@ LABELS = {"thesis_ae": "thesis heads, AE features", "thesis_pca": "thesis heads,
           "  - mirroring and speed changes", "temporal_no_balance": "  - class balancing",
           "temporal_pca": "  temporal head on PCA features",
           "tcn_plain": "dilated TCN alone (no augmentation, balancing, grammar)",
-          "tcn_mirror": "  + mirroring", "tcn_mirror_speed": "  + mirroring + speed changes",
+          "tcn_mirror": "TCN + mirroring", "tcn_mirror_speed": "TCN + mirroring + speed changes",
           "temporal_self_training": "  temporal head + grammar + self-training",
           "temporal_labelled_25": "  temporal head + grammar, 25 % of the labelled takes",
           "temporal_labelled_50": "  temporal head + grammar, 50 % of the labelled takes"}
@@ -170,24 +170,72 @@ def run_cv(args) -> int:
     return 0
 
 
+def report_rows(paths: list[Path], methods: str) -> list[tuple[str, dict]]:
+    """(label, row) of the methods of ``cv`` reports; ``methods`` lists ``name`` or
+    ``report/name`` (report: the report's folder name), in the order wanted."""
+    found = {}
+    for path in paths:
+        for name, row in json.loads(Path(path).read_text())["methods"].items():
+            found.setdefault(name, (path, row))
+            found[f"{Path(path).parent.name}/{name}"] = (path, row)
+    keys = methods.split(",") if methods else list(found)
+    out = []
+    for key in keys:
+        if key not in found:
+            raise SystemExit(f"no method {key!r} in {[str(p) for p in paths]}")
+        path, row = found[key]
+        name = key.rpartition("/")[2]
+        label = LABELS.get(name, name).strip(" -+")
+        if "/" in key:
+            label += f" [{key.partition('/')[0]}]"
+        out.append((label, row))
+    return out
+
+
 def run_table(args) -> int:
     """The methods of one or more ``cv`` reports (``embedding_cv.json``) as one markdown
     table: mean ± spread over folds, frame accuracy per fold in brackets."""
-    print("| method | report | frame accuracy [per fold] | boundary F1 | clip precision | "
+    rows = report_rows(args.reports, args.methods)
+    print("| method | frame accuracy [per fold] | boundary F1 | clip precision | "
           "clip recall | accuracy, seen terminals |")
-    print("|---|---|---|---|---|---|---|")
-    for path in args.reports:
-        summary = json.loads(Path(path).read_text())
-        for name, row in summary["methods"].items():
-            if args.methods and name not in args.methods.split(","):
-                continue
-            folds = " ".join(f"{v:.3f}" for v in row["frame_accuracy"]["folds"])
-            cells = " | ".join(f"{row[m]['mean']:.3f} ± {row[m]['std']:.3f}"
-                               for m in METRICS[:5])
-            first, _, rest = cells.partition(" | ")
-            print(f"| {LABELS.get(name, name).strip(' -+')} | {Path(path).parent.name} | "
-                  f"{first} [{folds}] | {rest} |")
+    print("|---|---|---|---|---|---|")
+    for label, row in rows:
+        folds = " ".join(f"{v:.3f}" for v in row["frame_accuracy"]["folds"])
+        cells = [f"{row[m]['mean']:.3f} ± {row[m]['std']:.3f}" for m in METRICS[:5]]
+        print(f"| {label} | {cells[0]} [{folds}] | {' | '.join(cells[1:])} |")
+    if args.plot:
+        ablation_figure(rows, args.plot)
     return 0
+
+
+GOALS = {"frame_accuracy": 0.85, "clip_precision": 0.70}     # issue 16 (dashed lines)
+
+
+def ablation_figure(rows: list[tuple[str, dict]], path: Path) -> None:
+    """Frame accuracy and clip precision per fold (dots) and their mean (bar) per method."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, axes = plt.subplots(1, 2, figsize=(13, 0.45 * len(rows) + 1.6), sharey=True)
+    y = np.arange(len(rows))[::-1]
+    for ax, metric, title in zip(axes, ("frame_accuracy", "clip_precision"),
+                                 ("frame accuracy", "clip precision")):
+        ax.barh(y, [r[metric]["mean"] for _, r in rows], color="#9ecae1",
+                xerr=[r[metric]["std"] for _, r in rows])
+        for yy, (_, r) in zip(y, rows):
+            for k, v in enumerate(r[metric]["folds"]):
+                ax.plot(v, yy, "o", color=f"C{k}", ms=5,
+                        label=f"fold {k + 1}" if yy == y[0] else None)
+        ax.axvline(GOALS[metric], color="k", ls="--", lw=1)
+        ax.set_xlim(0, 1)
+        ax.set_title(f"{title} on held-out sessions (bar: mean ± spread; dots: folds; "
+                     f"dashed: goal)", fontsize=9)
+        ax.grid(axis="x", alpha=0.3)
+    axes[0].set_yticks(y, [label for label, _ in rows], fontsize=8)
+    axes[1].legend(fontsize=7, loc="lower right")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=90)
 
 
 def run_recon(args) -> int:
@@ -338,6 +386,8 @@ def main() -> int:
     tab = sub.add_parser("table", help="cv reports as one markdown table")
     tab.add_argument("reports", nargs="+", type=Path)
     tab.add_argument("--methods", default="")
+    tab.add_argument("--plot", type=Path, help="also draw the methods' frame accuracy and "
+                     "clip precision per fold to this PNG")
     tab.set_defaults(run=run_table)
     recon = sub.add_parser("recon", help="reconstruction by autoencoder settings vs PCA")
     recon.add_argument("--held", default="s_009;s_003", help="held-out sessions: "
