@@ -16,6 +16,13 @@ def _sources(parser: argparse.ArgumentParser) -> None:
                         metavar="DIR", help="capture folder(s); repeat or list several")
 
 
+def _retarget(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--retarget", type=Path, action="extend", nargs="+", default=[],
+                        metavar="DIR", help="folders of unlabelled BVH takes of other "
+                        "skeletons (e.g. CMU), retargeted onto the sources' skeleton for the "
+                        "autoencoder")
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     embed = sub.add_parser("embed", help="motion embedding: train, evaluate, discover clips")
     cmds = embed.add_subparsers(dest="embed_command", metavar="SUBCOMMAND")
@@ -38,10 +45,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     train.add_argument("--grammar", default="basketball",
                        help="grammar whose transitions constrain decoding")
     train.add_argument("--threads", type=int, default=1)
-    train.add_argument("--retarget", type=Path, action="extend", nargs="+", default=[],
-                       metavar="DIR", help="folders of unlabelled BVH takes of other "
-                       "skeletons (e.g. CMU), retargeted onto the sources' skeleton for the "
-                       "autoencoder")
+    _retarget(train)
     train.set_defaults(handler=_train)
 
     evaluate = cmds.add_parser("evaluate", help="score a model on labelled takes it never saw")
@@ -59,6 +63,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     cv.add_argument("--head-epochs", type=int, default=25)
     cv.add_argument("--seed", type=int, default=0)
     cv.add_argument("--methods", default="", help="comma-separated subset (default all)")
+    _retarget(cv)
     cv.set_defaults(handler=_crossval)
 
     disc = cmds.add_parser("discover", help="propose labelled clips in a long take")
@@ -133,7 +138,7 @@ def _evaluate(args: argparse.Namespace) -> int:
 
 
 def _crossval(args: argparse.Namespace) -> int:
-    from ..embedding.corpus import load_corpus
+    from ..embedding.corpus import load_corpus, load_retargeted
     from ..embedding.crossval import ALL_METHODS, DEFAULT_METHODS, CVConfig, cross_validate
     from ..embedding.model import HeadConfig, TrainConfig
     bad = _check_positive(folds=args.folds, epochs=args.epochs, stride=args.stride,
@@ -150,7 +155,9 @@ def _crossval(args: argparse.Namespace) -> int:
     cfg = CVConfig(folds=args.folds, ae=TrainConfig(epochs=args.epochs, seed=args.seed,
                                                      frame_stride=args.stride),
                    head=HeadConfig(epochs=args.head_epochs, seed=args.seed), methods=methods,
-                   progress=_progress)
+                   progress=_progress,
+                   unlabelled=load_retargeted(args.retarget, takes[0].motion.skeleton)
+                   if args.retarget else [])
     summary = cross_validate(takes, terminals, cfg)
     print(json.dumps(summary, indent=1))
     return 0
