@@ -35,10 +35,6 @@ from .train import (fit_head, with_head, min_clip_frames, train_autoencoder_mode
 
 log = logging.getLogger(__name__)
 METRICS = SCORES
-# the ablation ladder (docs/embedding.md): each row adds one part to the one above, from
-# the bare dilated convolutions to the shipped head with grammar decoding
-LADDER = ("tcn_plain", "tcn_mirror", "tcn_mirror_speed", "temporal_no_grammar",
-          "temporal_grammar")
 ALL_METHODS = ("thesis_ae", "thesis_pca", "velocity", "temporal_grammar", "temporal_no_grammar",
                "temporal_frame_viterbi", "temporal_gru", "temporal_no_root", "temporal_no_augment",
                "temporal_no_balance", "temporal_pca", "tcn_plain", "tcn_mirror",
@@ -242,7 +238,9 @@ class _Fold:
         return score_proposals(self.held, propose, self.terminals, seen=self.seen)
 
 
-# (method, the head's training settings that differ from the run's, decoding settings)
+# (method, the head's training settings that differ from the run's, decoding settings);
+# tcn_plain -> tcn_mirror -> tcn_mirror_speed -> temporal_no_grammar -> temporal_grammar is
+# the ablation ladder of docs/embedding.md (each adds one part to the one before)
 TEMPORAL_ABLATIONS = (("temporal_gru", {"recurrent": True}, {}),
                       ("temporal_no_root", {"root": False}, {}),
                       ("temporal_no_augment", {"augment": False}, {}),

@@ -40,16 +40,16 @@ def take_sequences(model: EmbeddingModel, take: Take, terminals: list[str],
     out = [Sequence(feats, take.labels, take.clips)]
     if not augment:
         return out
-    mirror = mirror_map(take.motion.skeleton) if mirror else None
+    twins = mirror_map(take.motion.skeleton) if mirror else None
     bases = [(feats, take.labels, take.clips)]
-    if mirror is not None:
+    if twins is not None:
         root = None
         if take.root is not None:
             root = take.root.copy()
             root[:, list(ROOT_MIRRORED)] *= -1
             for a, b in ROOT_SWAPPED:
                 root[:, [a, b]] = root[:, [b, a]]
-        mf = model.head_input(mirror_pose_features(take.features, *mirror), root)
+        mf = model.head_input(mirror_pose_features(take.features, *twins), root)
         bases.append((mf, mirror_labels(take.labels, terminals), mirror_clips(take.clips)))
         out.append(Sequence(*bases[-1]))
     width = model.root_size
