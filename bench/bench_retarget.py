@@ -40,6 +40,7 @@ from motion_grammar_addon.retarget import metrics as M  # noqa: E402
 from motion_grammar_addon.retarget import (rig_from_points, retarget_play,  # noqa: E402
                                            scene_poses)
 from motion_grammar_addon.retarget.ball import source_palms, target_palms  # noqa: E402
+from motion_grammar_addon.retarget.roles import SIDES  # noqa: E402
 from motion_grammar_addon.scene.evaluate import evaluate_plan  # noqa: E402
 import retarget_rigs as rr  # noqa: E402
 
@@ -71,6 +72,7 @@ def plans(lib, time_limit: float, folder: Path | None):
 class Pool:
     def __init__(self):
         self.rows: dict[str, list[np.ndarray]] = {}
+        self.worst = (0.0, "")         # the largest foot drift: (m, which contact)
 
     def add(self, key: str, values) -> None:
         self.rows.setdefault(key, []).append(np.atleast_1d(np.asarray(values, dtype=float)))
@@ -90,8 +92,11 @@ def measure(lib, named_plans) -> dict[str, Pool]:
             pool = pools[name]
             out = retarget_play(poses, {pid: rig(name) for pid in poses}, ball=ball)
             sp, tp, npalm = [], [], []
-            for pid, res in out.results.items():
+            for pid, solved in out.results.items():
                 src = out.sources[pid]
+                # every measure on the baked output: the keyed channels evaluated alone
+                res = M.baked(solved)
+                pool.add("bake vs solve", np.abs(res.heads - solved.heads).max())
                 _, locked = M.direction_errors(src, out.source_names, res)
                 pool.add("dir all-but-legs", _non_leg(src, out.source_names, res))
                 pool.add("dir legs free", _legs_free(src, out.source_names, res))
@@ -100,7 +105,15 @@ def measure(lib, named_plans) -> dict[str, Pool]:
                 pool.add("naive dir", M.naive_direction_errors(src, out.source_names, res, naive))
                 pool.add("hips", M.hips_path_error(res, roots[pid]))
                 pool.add("naive hips", M.hips_path_error(naive, roots[pid]))
-                pool.add("drift", M.foot_drift(res))
+                drift = M.foot_drift(res)
+                pool.add("drift", drift)
+                pool.add("slide", M.contact_slide(res))
+                pool.add("hip drop", solved.hip_drop.max())
+                if len(drift) and drift.max() > pool.worst[0]:
+                    k = int(np.argmax(drift))
+                    runs = [(s, r) for s in SIDES for r in res.contacts.get(s, [])]
+                    pool.worst = (float(drift.max()), f"{play} {pid} {runs[k][0]} frames "
+                                    f"{runs[k][1][0]}-{runs[k][1][1]} ({runs[k][1][2]})")
                 pool.add("naive drift", M.contact_drift(naive.heads, res.roles, res.contacts))
                 pool.add("pen", M.penetration(res.heads, res.roles, res.sole))
                 pool.add("naive pen", M.penetration(naive.heads, res.roles, res.sole))
@@ -148,6 +161,12 @@ def report(pools: dict[str, Pool]) -> None:
         dr, ndr = pool.get("drift"), pool.get("naive drift")
         row("foot drift per contact p95", np.percentile(dr, 95), np.percentile(ndr, 95), "<= 1.5 cm", 100, "cm")
         row("foot drift per contact max", dr.max(), ndr.max(), f"({len(dr)} contacts)", 100, "cm")
+        sl = pool.get("slide")
+        row("foot slide per contact max (pairwise)", sl.max(), None, "(<= drift)", 100, "cm")
+        worst = pool.worst
+        print(f"{name:<16} {'worst contact':<34} {worst[0] * 100:>14.2f}cm  {worst[1]}")
+        row("hips lowered for long strides, max", pool.get("hip drop").max(), None, "", 100, "cm")
+        row("baked joints vs solve, max", pool.get("bake vs solve").max(), None, "(m)", 100, "cm")
         row("floor penetration max", pool.get("pen").max(), pool.get("naive pen").max(), "<= 0.5 cm", 100, "cm")
         b, nb = pool.get("ball"), pool.get("naive ball")
         row("ball to hand during holds max", b.max(), nb.max(), f"<= 3 cm ({len(b)} frames)", 100, "cm")

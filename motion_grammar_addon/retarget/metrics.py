@@ -12,12 +12,14 @@ change from rest, the hips copy the source's position.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
 
 from . import ball as ball_mod
 from .ball import HOLD, source_palms, target_palms
+from ..motion.rotations import quat_to_matrix
 from .geometry import angle_between
 from .records import TargetRig, WorldPose
 from .roles import BODY_ROLES, SIDES
@@ -72,6 +74,35 @@ def direction_errors(src: WorldPose, names: dict[str, str], res: Retargeted):
     return np.concatenate(free), (np.concatenate(locked) if locked else np.zeros(0))
 
 
+def baked(res: Retargeted) -> Retargeted:
+    """``res`` with its heads and rotations recomputed from the channels it keys alone, as
+    Blender evaluates them (``pose_bone.matrix = parent.matrix @ parent.rest^-1 @ rest @
+    basis``, unkeyed bones at rest, the object matrix on top): measures taken on this are
+    measures of the baked output, in the target's world space."""
+    rig = res.rig
+    F, n = res.quaternions.shape[0], len(rig.bones)
+    basis = np.tile(np.eye(4), (F, n, 1, 1))
+    keyed = np.tile(np.eye(4), res.quaternions.shape[:2] + (1, 1))
+    keyed[..., :3, :3] = quat_to_matrix(res.quaternions)
+    keyed[..., :3, 3] = np.where(res.moving[None, :, None], res.locations, 0.0)
+    basis[:, np.asarray(res.keyed)] = keyed
+    inv = np.linalg.inv(rig.rest)
+    arm = np.empty((F, n, 4, 4))
+    for j, p in enumerate(rig.parents):
+        base = rig.rest[j] if p < 0 else arm[:, p] @ (inv[p] @ rig.rest[j])
+        arm[:, j] = base @ basis[:, j]
+    m = rig.matrix_world
+    rot = m[:3, :3] / np.cbrt(abs(np.linalg.det(m[:3, :3])))
+    heads = arm[:, :, :3, 3] @ m[:3, :3].T + m[:3, 3]
+    hips = heads[:, res.roles["hips"]]
+    # the hips point keeps its offset from the hips head (a rigid point of the pelvis)
+    off = np.einsum("fji,fj->fi", res.world[:, res.roles["hips"]], res.hips_point
+                    - res.heads[:, res.roles["hips"]])
+    world = np.einsum("ij,fbjk->fbik", rot, arm[:, :, :3, :3])
+    point = hips + np.einsum("fij,fj->fi", world[:, res.roles["hips"]], off)
+    return dataclasses.replace(res, heads=heads, world=world, hips_point=point)
+
+
 def hips_path_error(res: Retargeted, root_path: np.ndarray) -> float:
     """RMS (m) of the target's hips point against the plan's root path on the floor."""
     d = res.hips_point[:, :2] - np.asarray(root_path)[:, :2]
@@ -87,6 +118,19 @@ def foot_drift(res: Retargeted) -> np.ndarray:
             p = res.heads[a:b + 1, toe if mode == "toe" else res.roles[f"foot.{s}"], :2]
             out.append(float(np.max(np.linalg.norm(p - p.mean(axis=0), axis=1))) * 2.0
                        if len(p) > 1 else 0.0)
+    return np.asarray(out)
+
+
+def contact_slide(res: Retargeted) -> np.ndarray:
+    """Per contact (m): the largest distance between any two floor positions of the pinned
+    joint (how far the foot slides; ``foot_drift``'s twice-the-largest-distance-from-the-mean
+    bounds it from above)."""
+    out = []
+    for s in SIDES:
+        toe = res.roles.get(f"toe.{s}", res.roles[f"foot.{s}"])
+        for a, b, mode in res.contacts.get(s, []):
+            p = res.heads[a:b + 1, toe if mode == "toe" else res.roles[f"foot.{s}"], :2]
+            out.append(float(np.max(np.linalg.norm(p[:, None] - p[None], axis=2))))
     return np.asarray(out)
 
 
@@ -179,6 +223,6 @@ def naive_direction_errors(src: WorldPose, names: dict[str, str], res: Retargete
     return np.concatenate(out)
 
 
-__all__ = ["direction_errors", "hips_path_error", "foot_drift", "contact_drift", "penetration",
+__all__ = ["baked", "contact_slide", "direction_errors", "hips_path_error", "foot_drift", "contact_drift", "penetration",
            "ball_hand_error", "naive_copy", "naive_direction_errors", "source_palms",
            "target_palms"]

@@ -45,6 +45,8 @@ BENT_REST_DEG = 3.0      # a target rest limb bent more than this gives its hing
 SAME_REST_DEG = 2.0      # rests this close are the same skeleton (our own rig): share hinges
 RAMP = 8                 # frames over which a foot correction fades out beyond a contact
 REACH = 0.999            # of the leg's length the IK never exceeds
+PLAN_REACH = 0.99        # of the leg's length a held foot's anchor and the hips allow
+MAX_DROP = 0.10          # m: the hips come down at most this far for a long stride
 SPLIT = 0.02             # m: a source contact whose foot creeps further is split
 MIN_BONE = 0.01          # m: a bone direction is measured toward a joint at least this far
 
@@ -83,6 +85,7 @@ class Retargeted:
     sole: dict[str, float]            # "toe" / "ankle" rest heights above the target's floor
     contacts: dict[str, list[tuple[int, int, str]]] = field(default_factory=dict)
     problems: list[Problem] = field(default_factory=list)
+    hip_drop: np.ndarray | None = None   # (F,) m the hips came down for long strides
 
     def tip(self, bone: int) -> np.ndarray:
         """World tail (F, 3) of a bone."""
@@ -179,10 +182,9 @@ def retarget(src: WorldPose, rig: TargetRig, *, options: RetargetOptions | None 
                      [r for r in BODY_ROLES if r in rests.both])
     heads, world = solved.pose()
     contacts: dict[str, list[tuple[int, int, str]]] = {}
+    drop = np.zeros(len(heads))
     if options.foot_lock:
-        for s in SIDES:
-            contacts[s] = _lock_foot(src, rests.src_map, rests.tgt_map, s, solved, heads, world,
-                                     body.sole, body.ratio, options.floor, rests.both)
+        contacts, drop = _lock_feet(src, rests, body, solved, heads, options.floor)
         heads, world = solved.pose()
     quats, locs, moving, keyed = solved.channels()
     return Retargeted(rig=rig, report=report,
@@ -190,7 +192,7 @@ def retarget(src: WorldPose, rig: TargetRig, *, options: RetargetOptions | None 
                       keyed=keyed, quaternions=quats, locations=locs, moving=moving,
                       heads=heads, world=world, hips_point=body.hips_point,
                       leg_ratio=body.ratio, sole=body.sole, contacts=contacts,
-                      problems=rests.problems + report.problems)
+                      problems=rests.problems + report.problems, hip_drop=drop)
 
 
 class _Rests:
@@ -478,9 +480,47 @@ def _split_contacts(pos: np.ndarray, toe: int, ankle: int, mask: np.ndarray,
     return out
 
 
-def _lock_foot(src: WorldPose, src_map, tgt_map, side: str, solved: _Solver, heads, world,
-               sole: dict[str, float], ratio: float, floor: float, both: set[str]):
-    """Pin the source's contacts of one foot on the target (two-bone IK on thigh and shin)."""
+@dataclass
+class _FootGoal:
+    """Where one target foot's ankle must be per frame (``goal``), the contacts it holds
+    (first, last, "toe"|"heel") and the leg's bone indices and lengths."""
+
+    runs: list[tuple[int, int, str]]
+    goal: np.ndarray                  # (F, 3) ankle goal, world
+    held: np.ndarray                  # (F,) bool: a contact holds the foot
+    thigh: int
+    shin: int
+    foot: int
+    lengths: tuple[float, float]      # thigh, shin
+
+
+def _reachable_anchor(anchor: np.ndarray, centres: np.ndarray, radii: np.ndarray,
+                      iterations: int = 60) -> np.ndarray:
+    """A floor point (2,) near ``anchor`` inside every disc (``centres`` (n, 2), ``radii``
+    (n,)): alternating projections, which reach the discs' intersection when there is
+    one and otherwise stop at a compromise (the hips then come down, ``_hip_drop``)."""
+    x = anchor.copy()
+    for _ in range(iterations):
+        off = x - centres
+        dist = np.linalg.norm(off, axis=1)
+        over = dist - radii
+        if over.max() <= 1e-5:
+            break
+        for k in np.flatnonzero(over > 0.0):
+            d = x - centres[k]
+            n = np.linalg.norm(d)
+            if n > radii[k]:
+                x = centres[k] + d * (radii[k] / max(n, 1e-12))
+    return x
+
+
+def _foot_goal(src: WorldPose, src_map, tgt_map, side: str, heads, sole: dict[str, float],
+               ratio: float, floor: float, both: set[str],
+               anchors: list[np.ndarray] | None = None) -> tuple[_FootGoal, list[np.ndarray]]:
+    """The ankle goals of one target foot: the source's contacts pinned at the target's
+    sole height, each at a floor point the leg reaches on every frame of the contact (the
+    mean of the unlocked foot if it can; ``anchors`` reuses earlier ones), the corrections
+    carried between contacts and faded out beyond them, the foot kept above the floor."""
     th, sh, ft = (tgt_map[f"{r}.{side}"] for r in ("thigh", "shin", "foot"))
     toe_role = f"toe.{side}"
     s_ank = src_map[f"foot.{side}"]
@@ -496,16 +536,32 @@ def _lock_foot(src: WorldPose, src_map, tgt_map, side: str, solved: _Solver, hea
     s_sole_toe = float(np.median(src_toe_z[low]) - floor)
     s_sole_ank = float(np.median(src_ank_z[low]) - floor)
     H, A, T = heads[:, th], heads[:, ft], heads[:, t_toe]
+    l1 = float(np.linalg.norm(heads[0, sh] - H[0]))
+    l2 = float(np.linalg.norm(A[0] - heads[0, sh]))
+    reach = PLAN_REACH * (l1 + l2)
     delta = np.zeros((F, 3))
     keys = np.zeros(F, dtype=bool)
-    runs = []
-    for a, b, mode in _split_contacts(src.positions, s_toe, s_ank, frame_mask, toe_mode):
+    runs, used = [], []
+    for n, (a, b, mode) in enumerate(_split_contacts(src.positions, s_toe, s_ank, frame_mask,
+                                                     toe_mode)):
         p = T if mode == "toe" else A
         z_src = src_toe_z if mode == "toe" else src_ank_z
         z0 = (s_sole_toe if mode == "toe" else s_sole_ank)
         want = np.empty((b - a + 1, 3))
-        want[:, :2] = p[a:b + 1, :2].mean(axis=0)
-        want[:, 2] = floor + sole["toe" if mode == "toe" else "ankle"] + np.maximum(z_src[a:b + 1] - floor - z0, 0.0) * ratio
+        want[:, 2] = floor + sole["toe" if mode == "toe" else "ankle"] \
+            + np.maximum(z_src[a:b + 1] - floor - z0, 0.0) * ratio
+        if anchors is not None:
+            anchor = anchors[n]
+        else:
+            # the ankle sits at the anchor plus the foot's own offset (its orientation is
+            # the source's); every frame the leg reaches it within ``PLAN_REACH``
+            off = (A - p)[a:b + 1]
+            dz = want[:, 2] + off[:, 2] - H[a:b + 1, 2]
+            radii = np.sqrt(np.maximum(reach ** 2 - dz ** 2, 0.0))
+            anchor = _reachable_anchor(p[a:b + 1, :2].mean(axis=0),
+                                       H[a:b + 1, :2] - off[:, :2], radii)
+        used.append(anchor)
+        want[:, :2] = anchor
         delta[a:b + 1] = want - p[a:b + 1]
         keys[a:b + 1] = True
         runs.append((a, b, mode))
@@ -522,12 +578,41 @@ def _lock_foot(src: WorldPose, src_map, tgt_map, side: str, solved: _Solver, hea
     lift = np.maximum.reduce([np.zeros(F), floor + sole["toe"] - (T[:, 2] + delta[:, 2]),
                               floor + sole["ankle"] - (A[:, 2] + delta[:, 2])])
     delta[:, 2] += lift
-    goal = A + delta
-    # two-bone IK: new knee in the plane of hip, old knee and goal
-    K = heads[:, sh]
-    l1 = np.linalg.norm(K[0] - H[0])
-    l2 = np.linalg.norm(A[0] - K[0])
-    to_goal = goal - H
+    return _FootGoal(runs=runs, goal=A + delta, held=keys, thigh=th, shin=sh, foot=ft,
+                     lengths=(l1, l2)), used
+
+
+def _hip_drop(goals: list[_FootGoal], heads: np.ndarray) -> np.ndarray:
+    """How far (F,) the hips come down so every held ankle goal is within ``PLAN_REACH`` of
+    its leg: a longer stride than the target's legs span (the floor path is the source's,
+    the legs are not) is taken by bending both knees, as a person does, not by sliding the
+    planted foot. Smooth: a running maximum over ``RAMP`` frames either side, then their
+    mean, which never falls below the drop a frame needs."""
+    F = len(heads)
+    need = np.zeros(F)
+    for g in goals:
+        reach = PLAN_REACH * sum(g.lengths)
+        H = heads[:, g.thigh]
+        h = np.linalg.norm(g.goal[:, :2] - H[:, :2], axis=1)
+        dz = H[:, 2] - g.goal[:, 2]
+        d = dz - np.sqrt(np.maximum(reach ** 2 - h ** 2, 0.0))
+        need = np.maximum(need, np.where(g.held, np.clip(d, 0.0, MAX_DROP), 0.0))
+    if not need.any():
+        return need
+    pad = np.pad(need, RAMP, mode="edge")
+    windows = np.lib.stride_tricks.sliding_window_view(pad, 2 * RAMP + 1)
+    peak = np.pad(windows.max(axis=1), RAMP, mode="edge")
+    smooth = np.lib.stride_tricks.sliding_window_view(peak, 2 * RAMP + 1).mean(axis=1)
+    return np.maximum(smooth, need)
+
+
+def _two_bone_ik(g: _FootGoal, side: str, solved: _Solver, heads) -> None:
+    """Bend thigh and shin so the ankle reaches its goal (knee in the plane of hip, old knee
+    and goal; the foot keeps its world orientation)."""
+    H, K, A = heads[:, g.thigh], heads[:, g.shin], heads[:, g.foot]
+    F = len(heads)
+    l1, l2 = g.lengths
+    to_goal = g.goal - H
     d = np.linalg.norm(to_goal, axis=1)
     d_max = REACH * (l1 + l2)
     d_c = np.clip(d, abs(l1 - l2) + 1e-6, d_max)
@@ -549,4 +634,24 @@ def _lock_foot(src: WorldPose, src_map, tgt_map, side: str, solved: _Solver, hea
     W = solved.W
     W[f"thigh.{side}"] = r_thigh @ W[f"thigh.{side}"]
     W[f"shin.{side}"] = r_shin @ r_thigh @ W[f"shin.{side}"]
-    return runs
+
+
+def _lock_feet(src: WorldPose, rests: _Rests, body: _Body, solved: _Solver, heads: np.ndarray,
+               floor: float) -> tuple[dict[str, list[tuple[int, int, str]]], np.ndarray]:
+    """Pin the source's contacts on the target: anchors the legs reach, the hips lowered
+    where a stride is still too long for them, then a two-bone IK per leg (changes
+    ``solved`` and ``body``)."""
+    args = (rests.src_map, rests.tgt_map)
+    first = {s: _foot_goal(src, *args, s, heads, body.sole, body.ratio, floor, rests.both)
+             for s in SIDES}
+    drop = _hip_drop([g for g, _ in first.values()], heads)
+    goals = {s: g for s, (g, _) in first.items()}
+    if drop.any():
+        solved.hips_head = solved.hips_head - drop[:, None] * np.array([0.0, 0.0, 1.0])
+        body.hips_point = body.hips_point - drop[:, None] * np.array([0.0, 0.0, 1.0])
+        heads, _ = solved.pose()
+        goals = {s: _foot_goal(src, *args, s, heads, body.sole, body.ratio, floor, rests.both,
+                               anchors=used)[0] for s, (_, used) in first.items()}
+    for s, g in goals.items():
+        _two_bone_ik(g, s, solved, heads)
+    return {s: g.runs for s, g in goals.items()}, drop

@@ -165,13 +165,18 @@ def test_measures(scene, kw):
     sp, tp = [], []
     for p in plan["players"]:
         pid = p["id"]
-        res, src = out.results[pid], out.sources[pid]
+        src = out.sources[pid]
+        # measured on the baked output (the keyed channels evaluated alone), world space
+        res = M.baked(out.results[pid])
+        assert np.abs(res.heads - out.results[pid].heads).max() < 1e-6
         free, locked = M.direction_errors(src, out.source_names, res)
         assert np.median(free) <= 1.0 and np.percentile(free, 95) <= 3.0
         naive = M.naive_copy(src, out.source_names, res)
         assert np.median(M.naive_direction_errors(src, out.source_names, res, naive)) > 10.0
         assert M.hips_path_error(res, np.asarray(p["root_path"])) <= 0.01
-        assert np.percentile(M.foot_drift(res), 95) <= 0.015
+        drift = M.foot_drift(res)
+        assert len(drift) > 5 and drift.max() <= 0.015, (pid, drift.max())   # every contact
+        assert (M.contact_slide(res) <= drift + 1e-9).all()
         assert M.penetration(res.heads, res.roles, res.sole) <= 0.005
         a, b = source_palms(src, out.source_names), target_palms(res)
         sp.append((a["L"], a["R"]))
@@ -179,6 +184,28 @@ def test_measures(scene, kw):
     err = M.ball_hand_error(ball, out.ball, sp, tp)
     assert len(err) > 10 and err.max() <= 0.03
     assert M.ball_hand_error(ball, ball, sp, tp).max() > 0.03       # the baseline misses
+
+
+@pytest.mark.parametrize("scale", [0.5, 0.6])
+def test_short_legs_keep_every_contact(scene, scale):
+    """A rig with much shorter legs on the plan's exact floor path: a planted foot would be
+    out of reach late in a contact (3-8 cm of slide before the fix); the anchor is chosen
+    where the leg reaches it all contact long and the hips come down where even that is not
+    enough, smoothly, the floor path untouched."""
+    plan, poses, _ = scene
+    rig = _rig(names=rr.UNREAL, twist=rr.UNREAL_TWIST, root="root", scale=scale, seed=3)
+    out = retarget_play(poses, {pid: rig for pid in poses})
+    dropped = 0.0
+    for p in plan["players"]:
+        solved = out.results[p["id"]]
+        res = M.baked(solved)
+        drift = M.foot_drift(res)
+        assert len(drift) > 5 and drift.max() <= 0.015, (p["id"], drift.max())
+        assert M.hips_path_error(res, np.asarray(p["root_path"])) <= 0.01
+        assert M.penetration(res.heads, res.roles, res.sole) <= 0.005
+        assert np.abs(np.diff(solved.hip_drop)).max() <= 0.01      # no jerk: <= 1 cm a frame
+        dropped = max(dropped, float(solved.hip_drop.max()))
+    assert dropped > 0.01 if scale == 0.5 else dropped >= 0.0
 
 
 def test_rolls_do_not_matter(scene):
