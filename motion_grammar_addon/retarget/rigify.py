@@ -16,7 +16,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .geometry import arc
+from ..motion.rotations import quat_exp, quat_to_matrix
+from .geometry import arc, rotation_vectors
 from .records import TargetRig
 from .roles import SIDES
 
@@ -138,16 +139,26 @@ def control_parents(controls: list[str], bones: list[str], parents: np.ndarray) 
     return out
 
 
+def _toward(a: np.ndarray, b: np.ndarray, w: float) -> np.ndarray:
+    """The rotation ``w`` of the way from ``a`` to ``b`` (3, 3) (slerp; Copy Rotation's
+    influence)."""
+    v = rotation_vectors(a.T @ b) * w
+    return a @ quat_to_matrix(quat_exp(0.5 * v))
+
+
 def fk_step(basis: np.ndarray, control_pose: np.ndarray, deform_pose: np.ndarray,
             target: np.ndarray, up: list[int], moving: np.ndarray,
-            aim: np.ndarray | None = None) -> np.ndarray:
+            aim: np.ndarray | None = None,
+            follow: list[tuple[int, float]] | None = None) -> np.ndarray:
     """New basis matrices (C, 4, 4) of the controls after one correction step.
 
     ``basis``: the controls' current ``matrix_basis``; ``control_pose`` / ``deform_pose``:
     the evaluated armature-space matrices of the controls and of their deform bones;
     ``target``: the deform bones' wanted armature-space matrices; ``up``: nearest control
     ancestor (``control_parents``); ``moving``: controls whose location is solved too;
-    ``aim``: controls that only swing their deform bone's Y axis onto the target's.
+    ``aim``: controls that only swing their deform bone's Y axis onto the target's;
+    ``follow``: per control (index, influence) of a control whose rotation its parent copies
+    (Rigify's neck and head follow the torso: ``MCH-ROT-*`` Copy Rotation), (-1, 0) if none.
 
     Each control turns in armature space by ``delta = target @ deform^-1`` (rotation), less
     its control ancestor's delta (which its children inherit rigidly); a moving control also
@@ -157,7 +168,10 @@ def fk_step(basis: np.ndarray, control_pose: np.ndarray, deform_pose: np.ndarray
         rot_err[aim] = arc(deform_pose[aim, :3, 1], target[aim, :3, 1])
     out = basis.copy()
     for c in range(len(basis)):
-        delta = rot_err[c] if up[c] < 0 else rot_err[up[c]].T @ rot_err[c]
+        inherited = np.eye(3) if up[c] < 0 else rot_err[up[c]]
+        if follow is not None and follow[c][0] >= 0 and follow[c][1] > 0.0:
+            inherited = _toward(inherited, rot_err[follow[c][0]], follow[c][1])
+        delta = inherited.T @ rot_err[c]
         w = control_pose[c, :3, :3]
         b = basis[c, :3, :3]
         out[c, :3, :3] = b @ w.T @ delta @ w

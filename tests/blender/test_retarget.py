@@ -28,7 +28,7 @@ import retarget_support as rs  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[2]
 VALIDATOR = REPO / "tools" / "gltf" / "validate.js"
-RIGS = ["rigify", "mixamo", "unreal", "cmu", "own"]
+RIGS = ["rigify", "rigify-deform", "mixamo", "unreal", "cmu", "own"]
 
 
 @pytest.fixture(scope="session")
@@ -59,6 +59,8 @@ def _source(mg, which, rigify_file, shared_mocap, library):
     rt = mg("blender_io.retarget")
     if which == "rigify":
         return rt.CharacterSource(file=str(rigify_file), object="HumanRig")
+    if which == "rigify-deform":          # the ``"controls": false`` fallback: deform bones
+        return rt.CharacterSource(file=str(rigify_file), object="HumanRig", controls=False)
     if which == "mixamo":
         obj = rs.named_armature("MixamoGuy", "mixamo", scale=1.05, seed=3)
     elif which == "unreal":
@@ -179,14 +181,28 @@ def test_play_on_rig(mg, library, plan, which, rigify_file, shared_mocap):
             template = bpy.data.objects[obj["mg_character_source"]]
             assert [c.mute for pb in obj.pose.bones for c in pb.constraints] == \
                 [c.mute for pb in template.pose.bones for c in pb.constraints]   # as generated
-            res = _evaluated_result(obj, res, range(1, plan["frame_count"] + 1))
+        if which == "rigify-deform":
+            # keyed on the deform bones, hung from each other, every constraint muted (as a
+            # game export sees the rig); the choice is stored with the assignment
+            keyed = _keyed_bones(obj.animation_data.action)
+            assert keyed and all(b.startswith("DEF-") or b == "root" for b in keyed)
+            assert {"DEF-spine", "DEF-upper_arm.L", "DEF-thigh.R", "DEF-foot.L"} <= keyed
+            assert all(c.mute for pb in obj.pose.bones for c in pb.constraints)
+            assert not obj.get("mg_rigify_fk")
+            for b in obj.data.bones:
+                if b.name.startswith("DEF-") and b.parent is not None:
+                    assert b.parent.name.startswith("DEF-") or b.parent.parent is None, b.name
+            assert rt.assignments(scene)["*"].controls is False
+            assert json.loads(scene["mg_characters"])["*"]["controls"] is False
+        # every measure on the baked scene: Blender's evaluated bones at every frame
+        res = _evaluated_result(obj, res, range(1, plan["frame_count"] + 1))
         free, locked = metrics.direction_errors(src, out.source_names, res)
         assert np.median(free) <= 1.0 and np.percentile(free, 95) <= 3.0 or which == "cmu" \
             and np.median(free) <= 1.0, (which, pid, np.median(free), np.percentile(free, 95))
         root = np.asarray(next(p for p in plan["players"] if p["id"] == pid)["root_path"])
         assert metrics.hips_path_error(res, root) <= 0.01
         drift = metrics.foot_drift(res)
-        assert len(drift) and np.percentile(drift, 95) <= 0.015, (which, pid, drift.max())
+        assert len(drift) and drift.max() <= 0.015, (which, pid, drift.max())   # every contact
         assert metrics.penetration(res.heads, res.roles, res.sole) <= 0.005
     sp, tp = [], []
     for pid, res in out.results.items():
