@@ -18,7 +18,7 @@ copies of a Mixamo-named armature; ratios against the scene evaluation of the sa
 (``scene.evaluate.evaluate_plan``) in the same process. The speed goal (10 players x 300
 frames retarget + bake in at most 5 s) is the line starting ``SPEED GOAL``.
 
-    .venv/bin/python bench/bench_retarget.py [--time-limit 4] [--plans DIR]
+    .venv/bin/python bench/bench_retarget.py [--time-limit 4] [--plans DIR] [--plays DIR]
 """
 
 from __future__ import annotations
@@ -56,9 +56,12 @@ def rig(name: str):
     return rig_from_points(name, bones, parents, heads, tails, rolls)
 
 
-def plans(lib, time_limit: float, folder: Path | None):
+SHIPPED_PLAYS = REPO / "motion_grammar_addon" / "data" / "plays"
+
+
+def plans(lib, time_limit: float, folder: Path | None, plays: Path = SHIPPED_PLAYS):
     from motion_grammar_addon.synthesis import synthesize
-    for path in sorted((REPO / "motion_grammar_addon" / "data" / "plays").glob("*.json")):
+    for path in sorted(plays.glob("*.json")):
         cached = folder / f"{path.stem}.plan.json" if folder else None
         if cached is not None and cached.is_file():
             yield path.stem, json.loads(cached.read_text())
@@ -247,12 +250,18 @@ def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--time-limit", type=float, default=4.0)
     ap.add_argument("--plans", type=Path, default=None, help="cache synthesised plans here")
+    ap.add_argument("--plays", type=Path, default=SHIPPED_PLAYS,
+                    help="diagrams to synthesise (default: the shipped plays)")
+    ap.add_argument("--no-timing", action="store_true", help="measures only")
     args = ap.parse_args()
     if args.plans:
         args.plans.mkdir(parents=True, exist_ok=True)
     lib = load_library(default_library_path())
-    named = list(plans(lib, args.time_limit, args.plans))
+    named = list(plans(lib, args.time_limit, args.plans, args.plays))
+    print(f"{len(named)} plays from {args.plays}")
     report(measure(lib, named))
+    if args.no_timing:
+        return 0
     t0 = time.perf_counter()
     timing(lib, named)
     print(f"(timing section {time.perf_counter() - t0:.1f} s)")

@@ -322,13 +322,15 @@ def _clear_motion(obj) -> None:
             ad.nla_tracks.remove(track)
 
 
-def _keep_rig_drivers(obj, template) -> None:
+def keep_rig_drivers(obj, template) -> None:
     """A rig copy that keeps working as a rig: its drivers (Rigify's IK/FK switches and
-    follow options) and constraints read the copy, not the template; no action, no NLA."""
+    follow options, on the object and on its armature data) and constraints (Armature
+    constraints' targets too: Rigify's parent switches) read the copy, not the template;
+    no action, no NLA."""
     _clear_motion(obj)
-    ad = obj.animation_data
-    if ad is not None:
-        for fc in ad.drivers:
+    for owner in (obj, obj.data):
+        ad = owner.animation_data
+        for fc in (ad.drivers if ad is not None else []):
             for var in fc.driver.variables:
                 for t in var.targets:
                     if t.id == template:
@@ -337,6 +339,9 @@ def _keep_rig_drivers(obj, template) -> None:
         for con in pb.constraints:
             if getattr(con, "target", None) == template:
                 con.target = obj
+            for t in getattr(con, "targets", []):
+                if t.target == template:
+                    t.target = obj
 
 
 def make_player(template, player: str, team: str, play: str, coll, convention: str, *,
@@ -347,7 +352,7 @@ def make_player(template, player: str, team: str, play: str, coll, convention: s
     obj = template.copy()
     obj.data = template.data.copy()
     if rigify_fk:
-        _keep_rig_drivers(obj, template)
+        keep_rig_drivers(obj, template)
     else:
         obj.animation_data_clear()
     obj.parent = None

@@ -68,6 +68,125 @@ def _rotation_follows(obj, controls: list[str], up: list[int]) -> list[tuple[int
     return out
 
 
+def _bone_of(path: str) -> str | None:
+    """The pose bone a data path names (``pose.bones["X"]...``), or None."""
+    if not path.startswith('pose.bones["'):
+        return None
+    return path[len('pose.bones["'):].split('"]', 1)[0]
+
+
+def _needed_bones(obj, seeds: set[str]) -> set[str]:
+    """The bones the seeds' evaluated matrices depend on: parents, live constraints'
+    targets and the bones whose properties drive those constraints or bones, to a fixed
+    point. A constraint at influence 0 as last evaluated (the IK chain's, with the limbs
+    switched to FK) does not count: the solve keeps the switches as they are."""
+    drivers: dict[str, list[str]] = {}
+    ad = obj.animation_data
+    for fc in (ad.drivers if ad is not None else []):
+        owner = _bone_of(fc.data_path)
+        if owner is None:
+            continue
+        for var in fc.driver.variables:
+            for t in var.targets:
+                if t.id == obj:
+                    b = t.bone_target or _bone_of(t.data_path or "")
+                    if b:
+                        drivers.setdefault(owner, []).append(b)
+    bones = obj.pose.bones
+    keep: set[str] = set()
+    todo = list(seeds)
+    while todo:
+        name = todo.pop()
+        if name in keep or name not in bones:
+            continue
+        keep.add(name)
+        pb = bones[name]
+        if pb.parent is not None:
+            todo.append(pb.parent.name)
+        todo += drivers.get(name, [])
+        for con in pb.constraints:
+            if con.mute or con.influence <= 0.0:
+                continue
+            for attr in ("subtarget", "pole_subtarget"):
+                if getattr(con, attr, "") and getattr(con, "target", None) == obj:
+                    todo.append(getattr(con, attr))
+            for t in getattr(con, "targets", []):
+                if getattr(t, "target", None) == obj and getattr(t, "subtarget", ""):
+                    todo.append(t.subtarget)
+    return keep
+
+
+def solver_copy(obj, seeds: set[str]):
+    """A copy of a Rigify player rig holding only the bones ``seeds`` depend on (no face,
+    fingers or IK chains), for the FK solve: Blender evaluates it several times faster, and
+    the kept bones evaluate exactly as on the full rig. Linked to the scene's collection;
+    remove it with ``drop_solver_copy``."""
+    from .retarget import keep_rig_drivers
+    keep = _needed_bones(obj, seeds)
+    copy = obj.copy()
+    copy.data = obj.data.copy()
+    copy.name = copy.data.name = f"{obj.name} (FK solve)"
+    bpy.context.scene.collection.objects.link(copy)
+    keep_rig_drivers(copy, obj)
+    view_layer = bpy.context.view_layer
+    active = view_layer.objects.active
+    view_layer.objects.active = copy
+    # what will go is unhooked first, so no evaluation ever sees a dangling target
+    for pb in copy.pose.bones:
+        if pb.name in keep:
+            for con in [c for c in pb.constraints if _lost_target(copy, c, keep)]:
+                pb.constraints.remove(con)
+    for owner in (copy, copy.data):
+        ad = owner.animation_data
+        if ad is not None:
+            for fc in [fc for fc in ad.drivers if _lost_driver(owner, copy, fc, keep)]:
+                ad.drivers.remove(fc)
+    bpy.ops.object.mode_set(mode='EDIT')
+    try:
+        ebs = copy.data.edit_bones
+        for eb in [eb for eb in ebs if eb.name not in keep]:
+            ebs.remove(eb)
+    finally:
+        bpy.ops.object.mode_set(mode='OBJECT')
+        view_layer.objects.active = active
+    copy.matrix_world = obj.matrix_world.copy()
+    return copy
+
+
+def _lost_target(obj, con, keep: set[str]) -> bool:
+    names = [getattr(con, a, "") for a in ("subtarget", "pole_subtarget")
+             if getattr(con, "target", None) == obj]
+    names += [t.subtarget for t in getattr(con, "targets", []) if t.target == obj]
+    return any(n and n not in keep for n in names)
+
+
+def _lost_driver(owner, obj, fc, keep: set[str]) -> bool:
+    """A driver of a bone that goes (or of a removed constraint), or reading one."""
+    path = fc.data_path
+    bone = _bone_of(path) or (path[len('bones["'):].split('"]', 1)[0]
+                              if path.startswith('bones["') else None)
+    if bone is not None and bone not in keep:
+        return True
+    try:
+        owner.path_resolve(path)
+    except ValueError:
+        return True
+    for var in fc.driver.variables:
+        for t in var.targets:
+            if t.id == obj:
+                b = t.bone_target or _bone_of(t.data_path or "")
+                if b and b not in keep:
+                    return True
+    return False
+
+
+def drop_solver_copy(copy) -> None:
+    data = copy.data
+    bpy.data.objects.remove(copy, do_unlink=True)
+    if data.users == 0:
+        bpy.data.armatures.remove(data)
+
+
 class _RigState:
     """One rig under solve: its controls, their deform bones, the targets per frame and the
     last evaluation (which the next frame's step starts from)."""
@@ -117,10 +236,7 @@ class _RigState:
         self.errors = (np.zeros(0), np.zeros(0))   # per measured bone: miss (deg, m) ...
         self.before = self.errors                   # ... and before the last step
         self.evaluations = 0
-        for pb_name, prop, value in FK_SWITCHES:
-            pb = obj.pose.bones.get(pb_name)
-            if pb is not None and prop in pb.keys():
-                pb[prop] = value
+        _switch_to_fk(obj)
         for c in self.controls + [n for n, _ in self.direct]:
             obj.pose.bones[c].rotation_mode = 'QUATERNION'
 
@@ -211,8 +327,9 @@ class _RigState:
 def drive_fk(items: dict[str, tuple], *, max_steps: int = MAX_STEPS,
              progress: ProgressFn | None = None) -> dict[str, Channels]:
     """Per player (``items``: player -> (rig object, its deform ``Retargeted``)) the FK
-    controls' channels that put the deform bones on the retarget. Poses the rigs (leaves
-    them at the last frame's pose); keys nothing.
+    controls' channels that put the deform bones on the retarget. Switches the rigs' limbs
+    to FK and keys nothing; the solve runs on pruned copies of the rigs (``solver_copy``),
+    removed again.
 
     Blender evaluates the rigs (every Rigify player in one depsgraph update) about once a
     frame: each frame's correction starts from the last evaluation of the frame before,
@@ -220,12 +337,51 @@ def drive_fk(items: dict[str, tuple], *, max_steps: int = MAX_STEPS,
     stretch and follow couplings a small residue that the next frame's step takes up. A
     frame whose miss is still above ``TOL_DEG`` / ``TOL_M`` gets further steps, up to
     ``max_steps`` evaluations (the worst miss is logged and kept on the channels)."""
-    states = {pid: _RigState(obj, res) for pid, (obj, res) in items.items()}
-    if not states:
+    if not items:
         return {}
-    for st in states.values():
-        if st.obj.animation_data is not None:
-            st.obj.animation_data.action = None
+    for obj, res in items.values():
+        if obj.animation_data is not None:
+            obj.animation_data.action = None
+        _switch_to_fk(obj)
+        for name in _seeds(obj, res, controls_only=True):
+            obj.pose.bones[name].rotation_mode = 'QUATERNION'     # what the keys drive
+    bpy.context.view_layer.update()          # the switches' drivers set the influences
+    copies = {pid: solver_copy(obj, _seeds(obj, res)) for pid, (obj, res) in items.items()}
+    for pid, copy in copies.items():     # the pruned copy solves every control of the rig
+        full = fk_pairs([b.name for b in items[pid][0].pose.bones])
+        if fk_pairs([b.name for b in copy.pose.bones]) != full:
+            for c in copies.values():
+                drop_solver_copy(c)
+            raise RuntimeError(f"Rigify FK solve: the pruned copy of {pid} lost controls")
+    try:
+        return _solve(copies, {pid: res for pid, (_, res) in items.items()}, max_steps,
+                      progress)
+    finally:
+        for copy in copies.values():
+            drop_solver_copy(copy)
+
+
+def _switch_to_fk(obj) -> None:
+    for pb_name, prop, value in FK_SWITCHES:
+        pb = obj.pose.bones.get(pb_name)
+        if pb is not None and prop in pb.keys():
+            pb[prop] = value
+
+
+def _seeds(obj, result, controls_only: bool = False) -> set[str]:
+    """The bones the solve writes (controls, directly keyed ones) and reads (measured bones;
+    the deform bones name the pairs, ``fk_pairs``)."""
+    names = [b.name for b in obj.pose.bones]
+    pairs = fk_pairs(names)
+    direct = {result.rig.bones[b] for b in result.keyed if result.rig.bones[b] in set(names)
+              and not result.rig.bones[b].startswith("DEF-")}
+    written = {c for _, c, _ in pairs} | direct
+    return written if controls_only else written | {b for d, _, m in pairs for b in (d, m)}
+
+
+def _solve(copies: dict, results: dict, max_steps: int,
+           progress: ProgressFn | None) -> dict[str, Channels]:
+    states = {pid: _RigState(copies[pid], res) for pid, res in results.items()}
     F = next(iter(states.values())).target.shape[0]
     view_layer = bpy.context.view_layer
     for st in states.values():                   # the first frame starts from the rest pose
@@ -251,8 +407,6 @@ def drive_fk(items: dict[str, tuple], *, max_steps: int = MAX_STEPS,
             st.finish_frame(f)
         if progress and f % 30 == 0:
             progress(Progress(f"posing Rigify controls, frame {f + 1}/{F}", f / F, "rigify"))
-    for st in states.values():                   # leave the rigs at the last frame's pose
-        st.write_basis()
     out = {pid: st.channels() for pid, st in states.items()}
     log.info("Rigify FK: %d players x %d frames, %d depsgraph updates (%.2f a frame)",
              len(states), F, updates, updates / max(F, 1))
