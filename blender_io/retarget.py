@@ -36,7 +36,7 @@ from ..motion_grammar_addon.retarget.play import PlayRetarget, retarget_play, sc
 from ..motion_grammar_addon.retarget.rigify import deform_rig, is_generated_rigify
 from ..motion_grammar_addon.retarget.sources import parse_rig, parse_source
 from . import characters
-from .rigify import Channels, drive_fk
+from .rigify import Channels, drive_fk, repoint_rig
 
 log = logging.getLogger(__name__)
 
@@ -322,28 +322,6 @@ def _clear_motion(obj) -> None:
             ad.nla_tracks.remove(track)
 
 
-def keep_rig_drivers(obj, template) -> None:
-    """A rig copy that keeps working as a rig: its drivers (Rigify's IK/FK switches and
-    follow options, on the object and on its armature data) and constraints (Armature
-    constraints' targets too: Rigify's parent switches) read the copy, not the template;
-    no action, no NLA."""
-    _clear_motion(obj)
-    for owner in (obj, obj.data):
-        ad = owner.animation_data
-        for fc in (ad.drivers if ad is not None else []):
-            for var in fc.driver.variables:
-                for t in var.targets:
-                    if t.id == template:
-                        t.id = obj
-    for pb in obj.pose.bones:
-        for con in pb.constraints:
-            if getattr(con, "target", None) == template:
-                con.target = obj
-            for t in getattr(con, "targets", []):
-                if t.target == template:
-                    t.target = obj
-
-
 def make_player(template, player: str, team: str, play: str, coll, convention: str, *,
                 rigify_fk: bool = False):
     """A copy of ``template`` (armature data and child meshes) for ``player``. A generated
@@ -352,7 +330,8 @@ def make_player(template, player: str, team: str, play: str, coll, convention: s
     obj = template.copy()
     obj.data = template.data.copy()
     if rigify_fk:
-        keep_rig_drivers(obj, template)
+        _clear_motion(obj)
+        repoint_rig(obj, template)
     else:
         obj.animation_data_clear()
     obj.parent = None

@@ -1,8 +1,10 @@
 """Drive a generated Rigify rig's FK controls so its deform bones follow a retarget.
 
 The engine solves the deform bones (``retarget.rigify.deform_rig``); here Blender evaluates
-the whole rig, constraints and drivers live, frame by frame, and ``retarget.rigify.fk_step``
-turns the controls until the deform bones sit where the solve put them. The limbs are
+the rig, constraints and drivers live, frame by frame (about once a frame, on a copy pruned
+to the bones the controls' deform bones depend on: ``solver_copy``), and
+``retarget.rigify.fk_step`` turns the controls until the deform bones sit where the solve
+put them. The limbs are
 switched to FK (``IK_FK`` = 1). The result is per rig the controls' channels to key, so an
 animator edits the controls Rigify gives them, not deform bones with constraints muted.
 """
@@ -47,6 +49,26 @@ def _pose_matrices(obj) -> np.ndarray:
     buf = np.empty(n * 16, dtype=np.float32)
     obj.pose.bones.foreach_get("matrix", buf)
     return buf.reshape(n, 4, 4).transpose(0, 2, 1).astype(np.float64)
+
+
+def repoint_rig(obj, template) -> None:
+    """A rig copy that keeps working as a rig: its drivers (Rigify's IK/FK switches and
+    follow options, on the object and on its armature data) and constraints (Armature
+    constraints' targets too: Rigify's parent switches) read the copy, not the template."""
+    for owner in (obj, obj.data):
+        ad = owner.animation_data
+        for fc in (ad.drivers if ad is not None else []):
+            for var in fc.driver.variables:
+                for t in var.targets:
+                    if t.id == template:
+                        t.id = obj
+    for pb in obj.pose.bones:
+        for con in pb.constraints:
+            if getattr(con, "target", None) == template:
+                con.target = obj
+            for t in getattr(con, "targets", []):
+                if t.target == template:
+                    t.target = obj
 
 
 def _rotation_follows(obj, controls: list[str], up: list[int]) -> list[tuple[int, float]]:
@@ -121,13 +143,12 @@ def solver_copy(obj, seeds: set[str]):
     fingers or IK chains), for the FK solve: Blender evaluates it several times faster, and
     the kept bones evaluate exactly as on the full rig. Linked to the scene's collection;
     remove it with ``drop_solver_copy``."""
-    from .retarget import keep_rig_drivers
     keep = _needed_bones(obj, seeds)
     copy = obj.copy()
     copy.data = obj.data.copy()
     copy.name = copy.data.name = f"{obj.name} (FK solve)"
     bpy.context.scene.collection.objects.link(copy)
-    keep_rig_drivers(copy, obj)
+    repoint_rig(copy, obj)
     view_layer = bpy.context.view_layer
     active = view_layer.objects.active
     view_layer.objects.active = copy
