@@ -13,7 +13,7 @@ from ..errors import LibraryError
 from ..progress import sub_progress
 from .augment import change_speed, mirror_clips, mirror_labels, mirror_map, mirror_pose_features
 from .bundle import EmbeddingModel
-from .corpus import Take, load_corpus, session_of, split_takes
+from .corpus import Take, load_corpus, load_retargeted, session_of, split_takes
 from .decode import allowed_transitions
 from .evaluate import choose_boundary_smooth
 from .frames import ROOT_MIRRORED, ROOT_SWAPPED, ROOT_VELOCITIES, skeleton_signature
@@ -32,13 +32,15 @@ def normalisation(frames: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def take_sequences(model: EmbeddingModel, take: Take, terminals: list[str],
-                   augment: bool = True, speeds: tuple[float, ...] = SPEEDS) -> list[Sequence]:
-    """The take as head input, original first, then mirrored and speed-changed copies."""
+                   augment: bool = True, speeds: tuple[float, ...] = SPEEDS,
+                   mirror: bool = True) -> list[Sequence]:
+    """The take as head input, original first, then its mirrored copy (``mirror``) and
+    the speed-changed copies of both (``speeds``; none with ``augment`` False)."""
     feats = model.head_input(take.features, take.root)
     out = [Sequence(feats, take.labels, take.clips)]
     if not augment:
         return out
-    mirror = mirror_map(take.motion.skeleton)
+    mirror = mirror_map(take.motion.skeleton) if mirror else None
     bases = [(feats, take.labels, take.clips)]
     if mirror is not None:
         root = None
@@ -176,9 +178,10 @@ def fit_head(model: EmbeddingModel, fit: list[Take], val: list[Take], terminals:
     the unlabelled frames of ``unlabelled`` (grammar decoding; clips of confidence at least
     ``cfg.pseudo_confidence``) and a fresh head is trained with those pseudo-labels beside
     the real ones (``cfg.pseudo_share`` of the crops)."""
-    versions = [take_sequences(model, t, terminals, augment) for t in fit]
+    speeds = SPEEDS if cfg.speed_changes else ()
+    versions = [take_sequences(model, t, terminals, augment, speeds, cfg.mirror) for t in fit]
     val_seqs = [take_sequences(model, t, terminals, False)[0] for t in val]
-    refit = [take_sequences(model, t, terminals, augment) for t in val]
+    refit = [take_sequences(model, t, terminals, augment, speeds, cfg.mirror) for t in val]
     head, info = train_temporal_head(versions, val_seqs, len(terminals), cfg, refit=refit)
     model = with_head(model, head, cfg.dilations)
     model.min_frames = min_clip_frames(fit + val, terminals)
@@ -264,11 +267,17 @@ def transitions_for(grammar: str, terminals: list[str]) -> np.ndarray:
 
 def train_from_sources(sources: list[Path], cfg: TrainConfig, holdout: float = 0.0,
                        head_cfg: HeadConfig | None = None, augment: bool = True,
-                       grammar: str = "basketball") -> tuple[EmbeddingModel, list[Take]]:
-    """Read the sources, hold out ``holdout`` of the labelled takes (whole takes), train."""
+                       grammar: str = "basketball", retargeted: list[Path] | tuple = (),
+                       ) -> tuple[EmbeddingModel, list[Take]]:
+    """Read the sources, hold out ``holdout`` of the labelled takes (whole takes), train;
+    the BVH files of the ``retargeted`` folders (other skeletons, e.g. CMU) are carried onto
+    the sources' skeleton and join the autoencoder's unlabelled frames."""
     takes, terminals = load_corpus(sources, progress=sub_progress(cfg.progress, 0.0, 0.0),
                                    cancel=cfg.cancel)
     train, held = split_takes(takes, holdout, cfg.seed) if holdout > 0 else (takes, [])
+    if retargeted:
+        train = train + load_retargeted(list(retargeted), takes[0].motion.skeleton,
+                                        cancel=cfg.cancel)
     model = train_model(train, terminals, cfg, head_cfg, grammar, augment)
     model.info["held_out"] = sorted({t.group for t in held})
     return model, held
