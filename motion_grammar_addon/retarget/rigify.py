@@ -139,7 +139,7 @@ def control_parents(controls: list[str], bones: list[str], parents: np.ndarray) 
     return out
 
 
-def _toward(a: np.ndarray, b: np.ndarray, w: float) -> np.ndarray:
+def rotation_toward(a: np.ndarray, b: np.ndarray, w: float) -> np.ndarray:
     """The rotation ``w`` of the way from ``a`` to ``b`` (3, 3) (slerp; Copy Rotation's
     influence)."""
     v = rotation_vectors(a.T @ b) * w
@@ -170,7 +170,7 @@ def fk_step(basis: np.ndarray, control_pose: np.ndarray, deform_pose: np.ndarray
     for c in range(len(basis)):
         inherited = np.eye(3) if up[c] < 0 else rot_err[up[c]]
         if follow is not None and follow[c][0] >= 0 and follow[c][1] > 0.0:
-            inherited = _toward(inherited, rot_err[follow[c][0]], follow[c][1])
+            inherited = rotation_toward(inherited, rot_err[follow[c][0]], follow[c][1])
         delta = inherited.T @ rot_err[c]
         w = control_pose[c, :3, :3]
         b = basis[c, :3, :3]

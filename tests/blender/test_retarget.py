@@ -536,3 +536,46 @@ def test_assigning_a_character_is_one_undo_step(mg, library, plan):
     assert rt.assignments(scene) == {} and not _copies(plan)
     assert bpy.ops.ed.redo() == {'FINISHED'}
     assert len(_copies(plan)) == len(plan["players"])
+
+
+def test_rigify_solver_copy_evaluates_like_the_rig(mg, rigify_file):
+    """The FK solve's pruned copy keeps only what the controls' deform and measured bones
+    depend on, and those bones evaluate exactly as on the full rig, in any pose."""
+    rt = mg("blender_io.retarget")
+    rigify = mg("blender_io.rigify")
+    eng = mg("motion_grammar_addon.retarget.rigify")
+    scene = bpy.context.scene
+    template = rt.load_template(rt.CharacterSource(file=str(rigify_file), object="HumanRig"), scene)
+    coll = bpy.data.collections.new("Play: solver")
+    scene.collection.children.link(coll)
+    obj = rt.make_player(template, "A1", "offense", "solver", coll, "rigify_deform",
+                         rigify_fk=True)
+    for bone, prop, value in eng.FK_SWITCHES:
+        obj.pose.bones[bone][prop] = value
+    bpy.context.view_layer.update()
+    pairs = eng.fk_pairs([b.name for b in obj.pose.bones])
+    controls = [c for _, c, _ in pairs] + ["root"]
+    seeds = set(controls) | {b for d, _, m in pairs for b in (d, m)}
+    copy = rigify.solver_copy(obj, seeds)
+    assert len(copy.pose.bones) < 0.3 * len(obj.pose.bones)
+    assert eng.fk_pairs([b.name for b in copy.pose.bones]) == pairs
+    rng = np.random.default_rng(7)
+    for _ in range(3):
+        for rig in (obj, copy):
+            for c in controls:
+                rig.pose.bones[c].rotation_mode = 'QUATERNION'
+        quats = {c: np.r_[1.0, rng.normal(0, 0.25, 3)] for c in controls}
+        moves = {c: rng.normal(0, 0.1, 3) for c in ("torso", "root")}
+        for rig in (obj, copy):
+            for c, q in quats.items():
+                rig.pose.bones[c].rotation_quaternion = q / np.linalg.norm(q)
+            for c, v in moves.items():
+                rig.pose.bones[c].location = v
+            rig.update_tag()
+        bpy.context.view_layer.update()
+        for _, _, m in pairs:
+            assert np.abs(np.array(obj.pose.bones[m].matrix)
+                          - np.array(copy.pose.bones[m].matrix)).max() < 1e-5, m
+    name = copy.name
+    rigify.drop_solver_copy(copy)
+    assert name not in bpy.data.objects

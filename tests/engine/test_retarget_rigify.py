@@ -7,6 +7,7 @@ a plain FK chain evaluated in numpy (the Blender suite runs the real generated r
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from motion_grammar_addon.motion.rotations import quat_to_matrix
 from motion_grammar_addon.retarget.rigify import (control_parents, deform_rig, fk_pairs,
@@ -84,3 +85,42 @@ def test_fk_pairs_of_a_generated_rig_names():
     up = control_parents(ctrls, bones, parents)
     # the upper arm hangs from ORG-shoulder, which copies the shoulder control
     assert ctrls[up[ctrls.index("upper_arm_fk.L")]] == "shoulder.L"
+
+
+def _fk_follow(rest, basis, w):
+    """torso -> neck -> head, the head's parent copying the torso's rotation by ``w`` (as
+    Rigify's MCH-ROT-head does with head_follow)."""
+    from motion_grammar_addon.retarget.rigify import rotation_toward
+    inv = np.linalg.inv(rest)
+    t = rest[0] @ basis[0]
+    n = t @ inv[0] @ rest[1] @ basis[1]
+    base = n @ inv[1] @ rest[2]
+    follow = t @ inv[0] @ rest[2]
+    base[:3, :3] = rotation_toward(base[:3, :3], follow[:3, :3], w)
+    return np.stack([t, n, base @ basis[2]])
+
+
+@pytest.mark.parametrize("w", [1.0, 0.5])
+def test_fk_step_follows_a_copied_rotation(w):
+    """A head whose parent copies the torso's rotation inherits the torso's correction, not
+    the neck's: with ``follow`` one step is exact, without it the head is left off."""
+    names = ["torso", "neck", "head"]
+    parents = np.array([-1, 0, 1])
+    heads = np.array([[0, 0, 1.0], [0, 0, 1.5], [0, 0.02, 1.65]])
+    tails = np.vstack([heads[1:], [[0, 0.03, 1.85]]])
+    rig = rig_from_points("Spine", names, parents, heads, tails, rolls=[0.0, 0.3, -0.2])
+    rng = np.random.default_rng(4)
+    true = np.tile(np.eye(4), (3, 1, 1))
+    for k in range(3):
+        q = np.r_[1.0, rng.normal(0, 0.3, 3)]
+        true[k, :3, :3] = quat_to_matrix(q / np.linalg.norm(q))
+    target = _fk_follow(rig.rest, true, w)
+    up = control_parents(names, names, parents)
+    moving = np.zeros(3, dtype=bool)
+    worst = {}
+    for follow in (None, [(-1, 0.0), (-1, 0.0), (0, w)]):
+        basis = np.tile(np.eye(4), (3, 1, 1))
+        pose = _fk_follow(rig.rest, basis, w)
+        basis = fk_step(basis, pose, pose, target, up, moving, follow=follow)
+        worst[follow is None] = pose_errors(_fk_follow(rig.rest, basis, w), target)[0].max()
+    assert worst[False] < 1e-4 and worst[True] > 1.0, worst
