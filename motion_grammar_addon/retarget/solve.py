@@ -17,7 +17,9 @@ not twist anything:
   (``"scale"`` scales the floor motion too, as classic retargeting does). A ``root`` bone
   above the hips (Unreal's) can carry the floor position and heading (``root_bone``);
 * the feet: the source's contacts are pinned on the target at the target's own sole height,
-  with an analytic two-bone IK on thigh and shin; elsewhere feet are kept above the floor.
+  each at a floor point the target's leg reaches all contact long (the hips come down a
+  little where a stride is longer than the target's legs span), with an analytic two-bone
+  IK on thigh and shin; elsewhere feet are kept above the floor.
 
 Output: per keyed bone the pose-bone (``matrix_basis``) quaternion and location per frame,
 plus the target's world joint positions for checks. Pure numpy.
