@@ -196,14 +196,15 @@ PIVOTS = ("pivot_left", "pivot_right")
 
 @dataclass
 class WithBallFactor:
-    """A pivot or pump fake with the ball ("catches it, spins and lays it up") is staged as
-    no diagram element (the sampler anchors every feint element on the ``feint`` terminal,
-    docs/text.md), so the script's word asks for the terminal in the
-    stretch of the holder's string that ends at the next pass or shot: each one missing
-    costs MISSING_WITH_BALL and is a violation, and the sampler's own list jumps (insert
-    pivot_left / fake_shot, ...) place it where the grammar allows it. A pump fake needs a
-    pivot before it in the grammar (Pivot -> PivotL Fake), so a pivot there already earns
-    half (the chain has a way up)."""
+    """A pivot or pump fake with the ball ("catches it, spins and lays it up"): the first
+    of a stretch with the ball is staged as the holder's feint element, which the sampler
+    anchors on pivot_left|pivot_right (docs/text.md); the script's word asks for its
+    terminal in a stretch of the holder's string: a pivot's side in the stretch that ends
+    at its own feint element, a pump fake (and a second pivot) in the one that ends at the
+    holder's next pass or shot. Each one missing costs MISSING_WITH_BALL and is a
+    violation, and the sampler's own list jumps (insert pivot_left / fake_shot, ...) place
+    it where the grammar allows it. A pump fake needs a pivot before it in the grammar
+    (Pivot -> PivotL Fake), so a pivot there already earns half (the chain has a way up)."""
 
     player: int
     segment: int

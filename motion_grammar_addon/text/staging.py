@@ -57,12 +57,14 @@ BALL_LABELS = SHOT_LABELS | FEINT_LABELS | {"dribble"}
 # the diagram has no element for them (a feint element is the feint before a catch), so
 # the sampler places them and animate.missing_actions checks the plan has them.
 WITH_BALL_LABELS = frozenset({"pivot_left", "pivot_right", "fake_shot"})
+PIVOT_LABELS = frozenset({"pivot_left", "pivot_right"})
 # Labels a verb may take, by its role in the sentence.
 WITH_OBJECT = frozenset({"pass", "guard"}) | CONTACT_LABELS
 # (a defender's block or push needs no object: "jumps to block the shot", "fights through")
 WITHOUT_OBJECT = MOVE_LABELS | SHOT_LABELS | FEINT_LABELS | STILL_LABELS | {"block", "push"}
 STEP_LENGTH = 3.0        # metres walked when a move names no place
 FEINT_LENGTH = 1.5
+PIVOT_LENGTH = 0.4        # metres of a holder's feint element: a pivot turns in place
 # Offensive and defensive spots for characters the script does not place.
 OFFENSE_SPOTS = [(0.0, 7.8), (4.6, 5.2), (-4.6, 5.2), (5.8, 0.6), (-5.8, 0.6), (2.0, 9.5)]
 
@@ -467,6 +469,10 @@ def _mark_with_ball_stretches(steps: list[dict], elements: list[dict]) -> None:
     for k, step in enumerate(steps):
         if step["motion"] not in WITH_BALL_LABELS:
             continue
+        if step["motion"] in PIVOT_LABELS and step.get("element") is not None:
+            # its own feint element, anchored on a pivot: the pivot's side is asked there
+            step["before_element"] = step["element"]
+            continue
         step["before_element"] = next(
             (s["element"] for s in steps[k + 1:] if s["player"] == step["player"]
              and s.get("element") is not None
@@ -669,6 +675,24 @@ def _path_around(stage: _Stage, who: str, start: np.ndarray,
     return [[round(float(v), 3) for v in pt] for pt in (start, mid, end)]
 
 
+def _pivot_for(stage: _Stage, who: str) -> dict | None:
+    """A pivot or pump fake with the ball is the diagram's feint element ("a feint or rapid
+    pivot"), which the sampler anchors on pivot_left|pivot_right for the holder; a pump
+    fake follows that pivot in the grammar (Pivot -> PivotL Fake), asked for by
+    ``factors.WithBallFactor``. One element per stretch with the ball: a second pivot
+    before the next pass, shot or dribble would need a dribble in between (the grammar's
+    Dribble -> Dribbles Pivot), so it is asked for by the factor alone."""
+    pid = _player_id(who)
+    last = next((e for e in reversed(stage.elements) if pid in (
+        e.get("player"), e.get("from"), e.get("to"))), None)
+    if last is not None and last["type"] == "feint" and last["player"] == pid:
+        return None
+    here = stage.position[who]
+    end = _forward(stage, who, PIVOT_LENGTH)
+    stage.position[who] = end
+    return {"type": "feint", "player": pid, "path": _path(here, end)}
+
+
 def _forward(stage: _Stage, who: str, length: float) -> np.ndarray:
     here = stage.position[who]
     direction = -here / max(np.linalg.norm(here), 1e-6)          # toward the rim
@@ -709,7 +733,7 @@ def _element_for(stage: _Stage, who: str, action: ScriptAction, label: str,
         return {"type": "screen", "player": pid, "path": _path(here, end),
                 "on": _player_id(action.object)}
     if label in WITH_BALL_LABELS:
-        return None     # a pivot or pump fake with the ball: the grammar's, no element
+        return _pivot_for(stage, who)
     if label in FEINT_LABELS:
         # a feint is a step or two toward where it points ("fakes toward the basket"), not
         # a run there: the player comes back or goes on with the next element

@@ -25,8 +25,8 @@ def _tokens(plan: dict, player: str) -> list[str]:
 ])
 def test_a_pivot_with_the_ball_is_in_the_scene(text, player, terminal, sample_library,
                                                library_mapper):
-    """The diagram has no element for a pivot with the ball; the with-ball factor asks the
-    sampler for it in the holder's stretch before the shot, and the scene acts it."""
+    """A pivot with the ball is the holder's feint element (anchored on a pivot by the
+    sampler); the with-ball factor asks for its side, and the scene acts it."""
     result = animate_script(text, sample_library, mapper=library_mapper, seed=0,
                             time_limit=8.0, relabel_jumps=0)
     tokens = _tokens(result.plan, player)
@@ -36,13 +36,22 @@ def test_a_pivot_with_the_ball_is_in_the_scene(text, player, terminal, sample_li
     assert terminal in tokens[:shot], tokens
 
 
-def test_the_stretch_of_a_pivot_ends_at_the_holders_next_pass(library_mapper):
+def test_a_pivot_is_a_feint_element_and_a_pump_fake_is_asked_after_it(library_mapper):
+    """The pivot is staged as the holder's feint element (the diagram's "feint or rapid
+    pivot") and its side asked at that element; a pump fake after it is asked in the
+    stretch that ends at the holder's next pass, where the grammar puts it (Pivot -> PivotR
+    Fake), and gets no second element."""
     staging = stage_script(extract_script(
-        "Rosa passes to Ben. Ben pivots right and passes to Ivy. Ivy shoots."), library_mapper)
+        "Rosa passes to Ben. Ben pivots right, pump fakes and passes to Ivy. Ivy shoots."),
+        library_mapper)
     elements = staging.diagram["elements"]
-    (player, before), wanted = next(iter(with_ball_wanted(staging).items()))
-    assert player == "Ben" and wanted == {"pivot_right": 1}
-    assert elements[before] == {"type": "pass", "from": "Ben", "to": "Ivy"}
+    wanted = with_ball_wanted(staging)
+    feint = next(i for i, e in enumerate(elements) if e["type"] == "feint")
+    assert elements[feint]["player"] == "Ben" and sum(
+        e["type"] == "feint" for e in elements) == 1, elements
+    assert wanted[("Ben", feint)] == {"pivot_right": 1}
+    after = next(i for i, e in enumerate(elements) if e["type"] == "pass" and e["from"] == "Ben")
+    assert feint < after and wanted[("Ben", after)] == {"fake_shot": 1}
 
 
 def test_a_feint_is_a_short_step_toward_its_target(library_mapper):
