@@ -672,6 +672,11 @@ def _path_around(stage: _Stage, who: str, start: np.ndarray,
     if bend == 0.0:
         return _path(start, end)
     mid = (start + end) / 2 - normal * sign * min(bend, MAX_BEND)
+    if not court.on_court(*mid, margin=0.5):
+        # along the baseline: bend the other way, or keep the middle on the court
+        other = (start + end) / 2 + normal * sign * min(bend, MAX_BEND)
+        mid = other if court.on_court(*other, margin=0.5) else np.clip(
+            mid, [-court.SIDELINE_X, court.BASELINE_Y], [court.SIDELINE_X, court.HALF_COURT_Y])
     return [[round(float(v), 3) for v in pt] for pt in (start, mid, end)]
 
 

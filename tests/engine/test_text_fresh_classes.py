@@ -122,3 +122,16 @@ def test_a_trap_goes_on_the_ball_holder_not_the_last_name(library_mapper):
         e.get("player", "").startswith("defender") and e.get("type") == "move"
         for e in staging.diagram["elements"]) else None
     assert guard is None or np.hypot(*np.subtract(guard["path"][-1], (2.45, 4.2))) < 2.5
+
+
+def test_a_path_bent_around_a_player_stays_on_the_court():
+    """A cut along the baseline past a player standing on it bent its middle point 3 m
+    behind the baseline, and the diagram refused the script ("path point ... is off the
+    court"): it bends the other way, onto the court."""
+    from motion_grammar_addon.tactics import court
+    from motion_grammar_addon.text.staging import _path_around, _Stage
+    stage = _Stage(extract_script("A2 cuts to the right corner."), {})
+    stage.position = {"A2": np.array([6.8, -0.7]), "D1": np.array([5.0, -0.4])}
+    path = _path_around(stage, "A2", stage.position["A2"], np.array([-6.8, -0.7]))
+    assert abs(path[1][1] + 0.7) > 1.0, path                     # it bends around D1
+    assert all(court.on_court(x, y, margin=0.5) for x, y in path), path
