@@ -232,6 +232,12 @@ def _read_verb(verb: Any, sent: Any, s_index: int, state: _State, known: set[str
         subject = _subject_of_repaired(verb, sent, ctx.subjects, state, s_index, known)
     else:
         subject = _subject_of(verb, state, s_index, known, ctx.subjects)
+    if subject is None and _thing_subject(verb, known) is not None:
+        # "before the help arrives", "the ball goes in": no character's motion
+        state.problems.append(script_problem(
+            s_index, verb.text, f"'{_thing_subject(verb, known).text} {verb.text}' names "
+            "no character; nothing is animated for it"))
+        return
     if subject is None:
         state.problems.append(script_problem(
             s_index, verb.text, "no character does this; name who does it",
@@ -581,8 +587,8 @@ def _verb_order(verbs: list[Any], action_ids: set[int]) -> dict[int, float]:
     a ``before`` clause after it ("After A1 passes, A2 shoots")."""
     order = {v.i: float(k) for k, v in enumerate(sorted(verbs, key=lambda v: v.i))}
     for v in verbs:
-        if v.tag_ == "VBG" and (v.dep_ == "relcl" or v.dep_ in {"advcl", "acl"}
-                                and v.i > 0 and v.nbor(-1).pos_ == "PROPN"):
+        if v.tag_ == "VBG" and (v.dep_ == "relcl" or v.dep_ in {"advcl", "acl", "ccomp"}
+                                and v.i > 0 and v.nbor(-1).pos_ in {"PROPN", "NOUN"}):
             # "dumps it off to A5 rolling to the basket": A5's roll is under way
             # "bounces it to Nia, who is cutting along the baseline": under way before
             governor = next((a for a in v.ancestors if a.i in action_ids), None)
@@ -769,6 +775,8 @@ def _subject_of(verb: Any, state: _State, s_index: int, known: set[str],
                                 if c.dep_ == "compound" and _name_of(c, known)), None)
             if mention is not None:
                 return mention
+    if _thing_subject(verb, known) is not None:
+        return None              # "before the help arrives": not the last subject's
     if verb.dep_ == "relcl":
         return _relative_head(verb, state, s_index, known)
     stray = _stray_subject(verb, known)
@@ -782,6 +790,14 @@ def _subject_of(verb: Any, state: _State, s_index: int, known: set[str],
     if verb.dep_ in {"conj", "xcomp", "advcl", "pcomp", "ccomp", "dep"}:
         return _inherited_subject(verb, state, s_index, known, subjects)
     return None
+
+
+def _thing_subject(verb: Any, known: set[str]) -> Any | None:
+    """The verb's own subject when it is a thing, not a character ("the help arrives")."""
+    return next((c for c in verb.children if c.dep_ in {"nsubj", "nsubjpass"}
+                 and c.pos_ == "NOUN" and not c._.mg_retagged and _name_of(c, known) is None
+                 and not any(g.dep_ == "compound" and _name_of(g, known) for g in c.lefts)),
+                None)
 
 
 def _relative_head(verb: Any, state: _State, s_index: int, known: set[str]) -> _Mention | None:
@@ -1078,6 +1094,13 @@ def _object_and_targets(verb: Any, sent: Any, state: _State, s_index: int, known
                     name = _noun_phrase(node)
                     targets.append(Target(prep.lemma_.lower(), name, token=node.i))
                     state.objects.append(name)
+    if obj is None and state.verb_terminal == "pass":
+        # "finds the shooting guard streaking down the left side": the parser makes the
+        # receiver the subject of the participle
+        obj, obj_token = next(((_name_of(n, known), n.i) for c in verb.children
+                               if c.dep_ in {"ccomp", "xcomp", "advcl"} and c.tag_ == "VBG"
+                               for n in c.children if n.dep_ == "nsubj"
+                               and _name_of(n, known) not in (None, *exclude)), (None, -1))
     if obj is None and _hands_over(lemma, state):
         obj, obj_token = _stray_receiver(verb, action_ids, known)
         receives_thing = obj is not None

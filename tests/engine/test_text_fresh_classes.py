@@ -135,3 +135,20 @@ def test_a_path_bent_around_a_player_stays_on_the_court():
     path = _path_around(stage, "A2", stage.position["A2"], np.array([-6.8, -0.7]))
     assert abs(path[1][1] + 0.7) > 1.0, path                     # it bends around D1
     assert all(court.on_court(x, y, margin=0.5) for x, y in path), path
+
+
+def test_a_receiver_named_as_the_subject_of_a_participle_and_a_thing_as_subject():
+    got = chains(extract_script("The point guard finds the shooting guard streaking down the "
+                                "left side. He lays it in."))
+    assert got["point guard"][-1][:2] == ["find", "shooting guard"], got
+    assert [a[0] for a in got["shooting guard"]] == ["streak", "catch", "lay"], got
+    parsed = extract_script("A5 catches it and scores before the help arrives.")
+    assert [a[0] for a in chains(parsed)["A5"]] == ["catch", "score"], chains(parsed)
+    assert any("help arrives" in p.message and p.severity == "warning"
+               for p in parsed.problems), parsed.problems
+
+
+def test_a_screen_used_and_a_defender_going_under_it(library_mapper):
+    got = _labels("Kim sets a ball screen for Jo. Jo uses it and drives to the rim. Her "
+                  "defender goes under the screen.", library_mapper)
+    assert got["Jo"] == ["dribble"] and got["her defender"] == ["run"], got
