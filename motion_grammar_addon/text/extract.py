@@ -775,6 +775,13 @@ def _subject_of(verb: Any, state: _State, s_index: int, known: set[str],
                                 if c.dep_ == "compound" and _name_of(c, known)), None)
             if mention is not None:
                 return mention
+    for child in verb.children:
+        if child.dep_ == "nsubj" and child.i in subjects and (
+                _is_verb(child) or child._.mg_retagged) and not any(
+                c.dep_ == "conj" and _name_of(c, known) for c in child.children):
+            # "Sara dribbles hard to her right, draws two defenders and kicks it out":
+            # the parser makes the first verb the subject of the second
+            return subjects[child.i]
     if _thing_subject(verb, known) is not None:
         return None              # "before the help arrives": not the last subject's
     if verb.dep_ == "relcl":

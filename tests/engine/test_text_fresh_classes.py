@@ -152,3 +152,10 @@ def test_a_screen_used_and_a_defender_going_under_it(library_mapper):
     got = _labels("Kim sets a ball screen for Jo. Jo uses it and drives to the rim. Her "
                   "defender goes under the screen.", library_mapper)
     assert got["Jo"] == ["dribble"] and got["her defender"] == ["run"], got
+
+
+def test_a_first_verb_the_parser_makes_a_subject_shares_its_subject():
+    got = chains(extract_script("Sara dribbles hard to her right, draws two defenders and "
+                                "kicks it out to Mia in the corner."))
+    assert [a[0] for a in got["Sara"]] == ["dribble", "kick"], got
+    assert got["Mia"] == [["catch", "Sara", [["in", "corner"]]]], got
