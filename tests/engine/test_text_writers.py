@@ -198,3 +198,17 @@ def test_spacy_loads_without_importing_torch_and_torch_still_imports_after():
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          timeout=300, cwd=REPO)
     assert res.returncode == 0, res.stderr
+
+
+# The third writer's set (tests/data/scripts_blind_fresh3.json, 24 scripts, held out: never
+# read while changing code; measured once at the end of session 6): 95 of 170 actions right,
+# 3 scripts entirely. Far short of the goals; a floor so that nothing lowers them.
+FRESH3_FLOOR = {"actions": 95 / 170, "scripts": 3}
+
+
+def test_the_third_writers_held_out_numbers(library_mapper):
+    """The third writer's held-out set: the numbers reported in docs/text.md."""
+    score = evaluate_annotated(DATA / "scripts_blind_fresh3.json", library_mapper)
+    assert len(score.scripts) == 24
+    assert score.rate() >= FRESH3_FLOOR["actions"]
+    assert sum(s.all_right for s in score.scripts) >= FRESH3_FLOOR["scripts"]
