@@ -28,7 +28,7 @@ import retarget_support as rs  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[2]
 VALIDATOR = REPO / "tools" / "gltf" / "validate.js"
-RIGS = ["rigify", "mixamo", "unreal", "cmu", "own"]
+RIGS = ["rigify", "rigify-deform", "mixamo", "unreal", "cmu", "own"]
 
 
 @pytest.fixture(scope="session")
@@ -59,6 +59,8 @@ def _source(mg, which, rigify_file, shared_mocap, library):
     rt = mg("blender_io.retarget")
     if which == "rigify":
         return rt.CharacterSource(file=str(rigify_file), object="HumanRig")
+    if which == "rigify-deform":          # the ``"controls": false`` fallback: deform bones
+        return rt.CharacterSource(file=str(rigify_file), object="HumanRig", controls=False)
     if which == "mixamo":
         obj = rs.named_armature("MixamoGuy", "mixamo", scale=1.05, seed=3)
     elif which == "unreal":
@@ -179,14 +181,28 @@ def test_play_on_rig(mg, library, plan, which, rigify_file, shared_mocap):
             template = bpy.data.objects[obj["mg_character_source"]]
             assert [c.mute for pb in obj.pose.bones for c in pb.constraints] == \
                 [c.mute for pb in template.pose.bones for c in pb.constraints]   # as generated
-            res = _evaluated_result(obj, res, range(1, plan["frame_count"] + 1))
+        if which == "rigify-deform":
+            # keyed on the deform bones, hung from each other, every constraint muted (as a
+            # game export sees the rig); the choice is stored with the assignment
+            keyed = _keyed_bones(obj.animation_data.action)
+            assert keyed and all(b.startswith("DEF-") or b == "root" for b in keyed)
+            assert {"DEF-spine", "DEF-upper_arm.L", "DEF-thigh.R", "DEF-foot.L"} <= keyed
+            assert all(c.mute for pb in obj.pose.bones for c in pb.constraints)
+            assert not obj.get("mg_rigify_fk")
+            for b in obj.data.bones:
+                if b.name.startswith("DEF-") and b.parent is not None:
+                    assert b.parent.name.startswith("DEF-") or b.parent.parent is None, b.name
+            assert rt.assignments(scene)["*"].controls is False
+            assert json.loads(scene["mg_characters"])["*"]["controls"] is False
+        # every measure on the baked scene: Blender's evaluated bones at every frame
+        res = _evaluated_result(obj, res, range(1, plan["frame_count"] + 1))
         free, locked = metrics.direction_errors(src, out.source_names, res)
         assert np.median(free) <= 1.0 and np.percentile(free, 95) <= 3.0 or which == "cmu" \
             and np.median(free) <= 1.0, (which, pid, np.median(free), np.percentile(free, 95))
         root = np.asarray(next(p for p in plan["players"] if p["id"] == pid)["root_path"])
         assert metrics.hips_path_error(res, root) <= 0.01
         drift = metrics.foot_drift(res)
-        assert len(drift) and np.percentile(drift, 95) <= 0.015, (which, pid, drift.max())
+        assert len(drift) and drift.max() <= 0.015, (which, pid, drift.max())   # every contact
         assert metrics.penetration(res.heads, res.roles, res.sole) <= 0.005
     sp, tp = [], []
     for pid, res in out.results.items():
@@ -520,3 +536,46 @@ def test_assigning_a_character_is_one_undo_step(mg, library, plan):
     assert rt.assignments(scene) == {} and not _copies(plan)
     assert bpy.ops.ed.redo() == {'FINISHED'}
     assert len(_copies(plan)) == len(plan["players"])
+
+
+def test_rigify_solver_copy_evaluates_like_the_rig(mg, rigify_file):
+    """The FK solve's pruned copy keeps only what the controls' deform and measured bones
+    depend on, and those bones evaluate exactly as on the full rig, in any pose."""
+    rt = mg("blender_io.retarget")
+    rigify = mg("blender_io.rigify")
+    eng = mg("motion_grammar_addon.retarget.rigify")
+    scene = bpy.context.scene
+    template = rt.load_template(rt.CharacterSource(file=str(rigify_file), object="HumanRig"), scene)
+    coll = bpy.data.collections.new("Play: solver")
+    scene.collection.children.link(coll)
+    obj = rt.make_player(template, "A1", "offense", "solver", coll, "rigify_deform",
+                         rigify_fk=True)
+    for bone, prop, value in eng.FK_SWITCHES:
+        obj.pose.bones[bone][prop] = value
+    bpy.context.view_layer.update()
+    pairs = eng.fk_pairs([b.name for b in obj.pose.bones])
+    controls = [c for _, c, _ in pairs] + ["root"]
+    seeds = set(controls) | {b for d, _, m in pairs for b in (d, m)}
+    copy = rigify.solver_copy(obj, seeds)
+    assert len(copy.pose.bones) < 0.3 * len(obj.pose.bones)
+    assert eng.fk_pairs([b.name for b in copy.pose.bones]) == pairs
+    rng = np.random.default_rng(7)
+    for _ in range(3):
+        for rig in (obj, copy):
+            for c in controls:
+                rig.pose.bones[c].rotation_mode = 'QUATERNION'
+        quats = {c: np.r_[1.0, rng.normal(0, 0.25, 3)] for c in controls}
+        moves = {c: rng.normal(0, 0.1, 3) for c in ("torso", "root")}
+        for rig in (obj, copy):
+            for c, q in quats.items():
+                rig.pose.bones[c].rotation_quaternion = q / np.linalg.norm(q)
+            for c, v in moves.items():
+                rig.pose.bones[c].location = v
+            rig.update_tag()
+        bpy.context.view_layer.update()
+        for _, _, m in pairs:
+            assert np.abs(np.array(obj.pose.bones[m].matrix)
+                          - np.array(copy.pose.bones[m].matrix)).max() < 1e-5, m
+    name = copy.name
+    rigify.drop_solver_copy(copy)
+    assert name not in bpy.data.objects

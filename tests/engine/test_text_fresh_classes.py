@@ -122,3 +122,40 @@ def test_a_trap_goes_on_the_ball_holder_not_the_last_name(library_mapper):
         e.get("player", "").startswith("defender") and e.get("type") == "move"
         for e in staging.diagram["elements"]) else None
     assert guard is None or np.hypot(*np.subtract(guard["path"][-1], (2.45, 4.2))) < 2.5
+
+
+def test_a_path_bent_around_a_player_stays_on_the_court():
+    """A cut along the baseline past a player standing on it bent its middle point 3 m
+    behind the baseline, and the diagram refused the script ("path point ... is off the
+    court"): it bends the other way, onto the court."""
+    from motion_grammar_addon.tactics import court
+    from motion_grammar_addon.text.staging import _path_around, _Stage
+    stage = _Stage(extract_script("A2 cuts to the right corner."), {})
+    stage.position = {"A2": np.array([6.8, -0.7]), "D1": np.array([5.0, -0.4])}
+    path = _path_around(stage, "A2", stage.position["A2"], np.array([-6.8, -0.7]))
+    assert abs(path[1][1] + 0.7) > 1.0, path                     # it bends around D1
+    assert all(court.on_court(x, y, margin=0.5) for x, y in path), path
+
+
+def test_a_receiver_named_as_the_subject_of_a_participle_and_a_thing_as_subject():
+    got = chains(extract_script("The point guard finds the shooting guard streaking down the "
+                                "left side. He lays it in."))
+    assert got["point guard"][-1][:2] == ["find", "shooting guard"], got
+    assert [a[0] for a in got["shooting guard"]] == ["streak", "catch", "lay"], got
+    parsed = extract_script("A5 catches it and scores before the help arrives.")
+    assert [a[0] for a in chains(parsed)["A5"]] == ["catch", "score"], chains(parsed)
+    assert any("help arrives" in p.message and p.severity == "warning"
+               for p in parsed.problems), parsed.problems
+
+
+def test_a_screen_used_and_a_defender_going_under_it(library_mapper):
+    got = _labels("Kim sets a ball screen for Jo. Jo uses it and drives to the rim. Her "
+                  "defender goes under the screen.", library_mapper)
+    assert got["Jo"] == ["dribble"] and got["her defender"] == ["run"], got
+
+
+def test_a_first_verb_the_parser_makes_a_subject_shares_its_subject():
+    got = chains(extract_script("Sara dribbles hard to her right, draws two defenders and "
+                                "kicks it out to Mia in the corner."))
+    assert [a[0] for a in got["Sara"]] == ["dribble", "kick"], got
+    assert got["Mia"] == [["catch", "Sara", [["in", "corner"]]]], got
