@@ -8,7 +8,7 @@ where ``Action.fcurves`` is gone. The conversion from the engine's local quatern
 (see ``armature.py``): ``p_j = C_j^-1 q_j C_j``, ``l_j = C_j^-1 (t_j - offset_j)``.
 For the many clips of a library, ``write_library_actions`` converts their frames block by
 block straight into key tables, and every clip's Action is a copy of one template Action
-holding the curves and groups (``write_clip_actions`` does the same from ``PoseChannels``).
+holding the curves and groups.
 What remains per key is Blender's: ``keyframe_points.add`` and ``foreach_set("co")`` go item
 by item through RNA (45-75 ns a key on 4.5); ``interpolation`` is copied from a uint8 buffer
 (about 4 ns a key).
@@ -182,12 +182,6 @@ def write_action(skeleton, root_positions: np.ndarray, rotations: np.ndarray, na
                           interpolation=interpolation, slot_name=slot_name)
 
 
-def slice_channels(channels: PoseChannels, rows: slice) -> PoseChannels:
-    """Frames ``rows`` of pose channels computed once for many clips (one numpy pass)."""
-    return PoseChannels(quaternions=channels.quaternions[rows],
-                        locations=channels.locations[rows], moving=channels.moving)
-
-
 def write_channels(skeleton, channels: PoseChannels, name: str, *, frame_start: int = 1,
                    interpolation: str = "LINEAR", slot_name: str = "Motion",
                    signature: str | None = None):
@@ -202,32 +196,16 @@ def write_channels(skeleton, channels: PoseChannels, name: str, *, frame_start: 
                          signature=signature or armature_mod.skeleton_signature(skeleton))
 
 
-def write_clip_actions(skeleton, channels: PoseChannels, clips: list[tuple[str, slice]], *,
-                       frame_start: int = 1, interpolation: str = "LINEAR",
-                       slot_name: str = "Motion", signature: str | None = None):
-    """One Action per ``(name, rows)`` of pose channels converted once for many clips.
-
-    The same Actions as ``write_channels(slice_channels(channels, rows), name)`` for each
-    clip, but the key table of all frames is gathered in one numpy pass. Returns an
-    iterator of ``(action, slot)``: each Action is written when the iterator reaches it
-    (so a caller can report progress between clips).
-    """
-    specs, joint_index, component = _curve_specs(skeleton, channels.moving)
-    co = np.empty((len(specs), channels.quaternions.shape[0], 2), dtype=np.float32)
-    co[:, :, 1] = _curve_values(channels, joint_index, component)
-    return _written_actions(skeleton, specs, co, clips, frame_start=frame_start,
-                            interpolation=interpolation, slot_name=slot_name,
-                            signature=signature or armature_mod.skeleton_signature(skeleton))
-
-
 def write_library_actions(skeleton, root_positions: np.ndarray, rotations: np.ndarray,
                           clips: list[tuple[str, slice]], *,
                           frames: armature_mod.RestFrames | None = None, frame_start: int = 1,
                           interpolation: str = "LINEAR", slot_name: str = "Motion",
                           signature: str | None = None):
-    """``write_clip_actions(skeleton, pose_channels(skeleton, root_positions, rotations,
-    frames=frames, normalize=True), clips, ...)`` for a library's frame arrays (a root
-    position and unit-ish quaternions per frame, no joint translations), with the same keys.
+    """One Action per ``(name, rows)`` of a library's frame arrays (a root position and
+    unit-ish quaternions per frame, no joint translations): the keys ``write_channels`` writes
+    for ``pose_channels(skeleton, root_positions[rows], rotations[rows], frames=frames,
+    normalize=True)``. Returns an iterator of ``(action, slot)``: each Action is written when
+    the iterator reaches it (so a caller can report progress between clips).
 
     The conversion runs over blocks of at least ``_BLOCK_FRAMES`` frames (cut at clip ends)
     in row order, the hemisphere signs carried from block to block, and writes each joint's
@@ -363,7 +341,8 @@ def _copy_with_keys(template, name: str, co: np.ndarray, interpolation: str):
 
 def _written_actions(skeleton, specs, co: np.ndarray, clips: list[tuple[str, slice]], *,
                      frame_start: int, interpolation: str, slot_name: str, signature: str):
-    """The iterator of :func:`write_clip_actions` over a filled key table ``co``."""
+    """The ``(action, slot)`` iterator of :func:`write_library_actions` over a filled key
+    table ``co``."""
     num_rows = co.shape[1]
     # every clip's Action has the same curves: they are made once, in a template Action that
     # each clip copies (one C-level copy instead of a curve and a group per channel; the
@@ -379,7 +358,7 @@ def _written_actions(skeleton, specs, co: np.ndarray, clips: list[tuple[str, sli
         bpy.data.actions.remove(template)
 
 
-#: name of the short-lived Action that ``write_clip_actions`` copies for each clip
+#: name of the short-lived Action that ``_written_actions`` copies for each clip
 _TEMPLATE_NAME = "MG:~template"
 
 

@@ -31,14 +31,15 @@ from ..motion_grammar_addon.scene.evaluate import SceneMotion, evaluate_plan
 from ..motion_grammar_addon.scene.poses import PlayerMotion
 from . import actions as actions_mod
 from . import armature as armature_mod
+from . import ball as ball_mod
 from . import characters
+from . import retarget as retarget_mod
+from .tracks import TRACK_PREFIX, clear_tracks, track_name
 
 log = logging.getLogger(__name__)
 
 FRAME_OFFSET = 1           # Blender frame of scene frame 0
-TRACK_PREFIX = "MG "
 PLAN_PROP = "mg_plan"      # JSON of the last applied plan (scene and play collection)
-BAKED_TRACK = "MG baked"
 
 
 @dataclass
@@ -97,32 +98,6 @@ def add_clip_strip(track, terminal: str, clip_id: str, frame: int, action, slot,
     return strip
 
 
-def _track_name(player: str) -> str:
-    return f"{TRACK_PREFIX}{player}"
-
-
-def clear_tracks(rig, player: str) -> int:
-    """Remove this add-on's tracks of ``rig`` and the instance actions only they used."""
-    ad = rig.animation_data
-    if ad is None:
-        return 0
-    removed = 0
-    for track in list(ad.nla_tracks):
-        if track.name == _track_name(player) or track.name == BAKED_TRACK:
-            used = [s.action for s in track.strips if s.action is not None]
-            ad.nla_tracks.remove(track)
-            removed += 1
-            for act in used:
-                if act.users == 0 and act.get("mg_play") is not None:
-                    bpy.data.actions.remove(act)
-    if ad.action is not None and ad.action.get("mg_baked"):
-        old = ad.action
-        ad.action = None
-        if old.users == 0:
-            bpy.data.actions.remove(old)
-    return removed
-
-
 def _reference_frame(skeleton, motion: PlayerMotion):
     positions, world = pose_kinematics(skeleton, motion.root_positions[:1],
                                          motion.rotations[:1], with_rotations=True)
@@ -148,7 +123,7 @@ def write_player_track(rig, skeleton, motion: PlayerMotion, play: str, frame_cou
     ad.action = None
     bpy.context.view_layer.update()         # rig.pose must exist before strip.action_slot
     track = ad.nla_tracks.new()
-    track.name = _track_name(motion.player)
+    track.name = track_name(motion.player)
     names = []
     spans = _instance_spans(motion, frame_count)
     for k, (inst, (s, e)) in enumerate(zip(motion.instances, spans)):
@@ -178,8 +153,6 @@ def apply_scene(scene_motion: SceneMotion, library, *, scene=None,
     """Build or update the play of an evaluated plan: characters (the user's own rigs through
     ``retarget``), NLA tracks, ball, frame range. Writes the record only; evaluates nothing
     (``library``: the clips the record's poses come from, for retargeting)."""
-    from . import ball as ball_mod
-    from . import retarget as retarget_mod
     scene = scene or bpy.context.scene
     plan, motions = scene_motion.plan, scene_motion.players
     # the user's characters are loaded and mapped first: a rig that cannot be used stops

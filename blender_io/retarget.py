@@ -36,7 +36,9 @@ from ..motion_grammar_addon.retarget.play import PlayRetarget, retarget_play, sc
 from ..motion_grammar_addon.retarget.rigify import deform_rig, is_generated_rigify
 from ..motion_grammar_addon.retarget.sources import parse_rig, parse_source
 from . import characters
+from .actions import write_channel_keys
 from .rigify import Channels, drive_fk
+from .tracks import clear_tracks, track_name
 
 log = logging.getLogger(__name__)
 
@@ -245,13 +247,6 @@ def solve_rig(obj) -> TargetRig:
     return deform_rig(rig) if obj.get(RIGIFY_FK_PROP) else rig
 
 
-def _placed_matrix(template) -> np.ndarray:
-    """The template's world matrix with its location moved to the court origin."""
-    m = np.array(template.matrix_world)
-    m[:3, 3] = 0.0
-    return m
-
-
 @dataclass
 class Prepared:
     """Characters checked and loaded for a plan; nothing in the play changed yet."""
@@ -408,8 +403,6 @@ def channels_of(result) -> Channels:
 def write_player_action(obj, play: str, player: str, channels: Channels, frame_start: int, *,
                         nla: bool = False):
     """One action ``<play>|<player>`` with the channels' keys, active (or as one strip)."""
-    from .actions import write_channel_keys
-    from .nla import TRACK_PREFIX, clear_tracks
     clear_tracks(obj, player)
     name = f"{play}|{player}"
     old = bpy.data.actions.get(name)
@@ -427,7 +420,7 @@ def write_player_action(obj, play: str, player: str, channels: Channels, frame_s
     if nla:
         ad.action = None
         track = ad.nla_tracks.new()
-        track.name = f"{TRACK_PREFIX}{player}"
+        track.name = track_name(player)
         strip = track.strips.new(name, int(frame_start), action)
         strip.action_slot = slot
         strip.extrapolation = 'HOLD'

@@ -18,7 +18,7 @@ REGISTRATION CONVENTION (operators/ and panels/ alike):
 
 from __future__ import annotations
 
-from ._registry import load_modules, register_modules, unregister_modules
+from ..registration import load_modules, register_modules, unregister_modules
 
 MODULES: tuple[str, ...] = (
     "library_ops",

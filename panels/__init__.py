@@ -9,7 +9,7 @@ Panels use ``bl_space_type = 'VIEW_3D'``, ``bl_region_type = 'UI'``,
 
 from __future__ import annotations
 
-from ..operators._registry import load_modules, register_modules, unregister_modules
+from ..registration import load_modules, register_modules, unregister_modules
 
 MODULES: tuple[str, ...] = (
     "library_panel",

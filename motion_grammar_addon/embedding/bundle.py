@@ -24,7 +24,7 @@ from ..errors import LibraryError
 from ..motion import Motion, Skeleton
 from . import numpy_nets as nn
 from .decode import grammar_label_spans, viterbi_segments
-from .discover import ProposedClip, boundary_spans, clips_from_segments
+from .segments import ProposedClip, boundary_spans, clips_from_segments
 from .frames import ROOT_FEATURES, pose_features, root_features, skeleton_signature
 
 log = logging.getLogger(__name__)

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import LibraryError
+from ..library.build import LIBRARY_FPS
 from ..library.labels import read_lab
 from ..library.terminals import terminal_for
 from ..motion import Motion, read_bvh
@@ -25,7 +26,6 @@ from .frames import pose_features, root_features, skeleton_signature
 from .model import Cancelled
 
 log = logging.getLogger(__name__)
-FPS = 30.0
 
 
 @dataclass
@@ -43,11 +43,11 @@ class Take:
 
 
 def prepare_motion(motion: Motion) -> Motion:
-    """The motion as the networks see it: no converter T-pose, at the corpus rate."""
+    """The motion as the networks see it: no converter T-pose, at the library's rate."""
     if has_converter_tpose(motion):
         motion = drop_converter_tpose(motion)
-    if abs(motion.fps - FPS) > 1e-3:
-        motion = resample(motion, FPS)
+    if abs(motion.fps - LIBRARY_FPS) > 1e-3:
+        motion = resample(motion, LIBRARY_FPS)
     return motion
 
 

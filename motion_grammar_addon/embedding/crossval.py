@@ -22,7 +22,7 @@ from ..motion.fk import forward_kinematics
 from ..progress import Progress, ProgressFn
 from .bundle import EmbeddingModel
 from .corpus import Take, session_of
-from .discover import velocity_boundaries
+from .segments import velocity_boundaries
 from .evaluate import (SCORES, HeadScores, choose_boundary_smooth, decoded_proposal,
                        reconstruction_table, score_heads, score_proposals)
 from .frames import WINDOW, stack_windows

@@ -21,7 +21,7 @@ import numpy as np
 
 from .bundle import EmbeddingModel
 from .corpus import Take
-from .discover import label_spans, local_minima, spans_from_boundaries
+from .segments import label_spans, local_minima, spans_from_boundaries
 from .pca import PCA
 
 PCA_COMPONENTS = (2, 6, 7, 10)

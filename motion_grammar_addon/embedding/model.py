@@ -160,11 +160,6 @@ def train_autoencoder(x: np.ndarray, cfg: TrainConfig) -> Any:
     return model
 
 
-def feature_size(sizes: list[int]) -> int:
-    """Values per frame that ``features`` returns for an autoencoder of these sizes."""
-    return sum(sizes[-FEATURE_LAYERS:])
-
-
 def build_head(input_size: int, outputs: int) -> Any:
     torch = import_torch(threads=None)
     nn = torch.nn

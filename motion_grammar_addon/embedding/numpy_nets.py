@@ -67,10 +67,6 @@ def dilated_conv(x: np.ndarray, w: np.ndarray, b: np.ndarray, dilation: int) -> 
     return out
 
 
-def tcn_blocks(arrays: Arrays) -> int:
-    return sum(1 for k in arrays if k.startswith("head.blocks.") and k.endswith(".weight"))
-
-
 def _sigmoid(x: np.ndarray) -> np.ndarray:
     return 0.5 * (1.0 + np.tanh(0.5 * x))
 

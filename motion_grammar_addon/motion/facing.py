@@ -74,11 +74,6 @@ def root_ground_positions(world_positions: np.ndarray, root: int = 0) -> np.ndar
     return np.asarray(world_positions, dtype=np.float64)[:, root, :2].copy()
 
 
-def unwrap_heading(angles: np.ndarray) -> np.ndarray:
-    """Continuous heading (no 2 pi jumps), for differences over a clip."""
-    return np.unwrap(np.asarray(angles, dtype=np.float64))
-
-
 def wrap_angle(angles: np.ndarray | float) -> np.ndarray:
     """Angles wrapped to (-pi, pi]."""
     a = np.asarray(angles, dtype=np.float64)

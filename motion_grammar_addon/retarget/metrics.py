@@ -21,7 +21,7 @@ from .ball import HOLD, source_palms, target_palms
 from .geometry import angle_between
 from .records import TargetRig, WorldPose
 from .roles import BODY_ROLES, SIDES
-from .solve import Retargeted, _Solver
+from .solve import Retargeted, solve_pose
 
 
 def _target_dir(res: Retargeted, role: str) -> np.ndarray:
@@ -158,8 +158,7 @@ def naive_copy(src: WorldPose, names: dict[str, str], res: Retargeted) -> Naive:
         j = src.index(names[role])
         W[role] = src.rotations[:, j] @ src.rest_rotations[j].T @ T0[b]
     hips = src.positions[:, src.index(names["hips"])]
-    solver = _Solver(rig, W, res.roles, hips, None, list(res.roles))
-    heads, _ = solver.pose()
+    heads, _ = solve_pose(rig, W, res.roles, hips)
     return Naive(heads=heads, roles=res.roles, hips_point=heads[:, res.roles["hips"]])
 
 

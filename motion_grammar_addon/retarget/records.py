@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..library.build import LIBRARY_FPS
 from ..motion.rotations import quat_to_matrix
 from ..motion.fk import pose_kinematics as forward_positions
 
@@ -28,7 +29,7 @@ class WorldPose:
     rest_positions: np.ndarray   # (J, 3) joints at rest
     rest_rotations: np.ndarray   # (J, 3, 3) joint frames at rest
     tips: dict[int, np.ndarray]  # joint -> end point offset in its own frame (BVH End Site)
-    fps: float = 30.0
+    fps: float = LIBRARY_FPS
 
     @property
     def num_frames(self) -> int:
@@ -39,7 +40,7 @@ class WorldPose:
 
 
 def world_pose(skeleton, root_positions: np.ndarray, rotations: np.ndarray,
-               fps: float = 30.0) -> WorldPose:
+               fps: float = LIBRARY_FPS) -> WorldPose:
     """The world pose of an engine motion (root positions + local quaternions)."""
     pos, quats = forward_positions(skeleton, root_positions, rotations, with_rotations=True)
     joints = len(skeleton.names)

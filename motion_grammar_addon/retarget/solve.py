@@ -457,6 +457,15 @@ class _Solver:
         return quats, locs, moving, keyed
 
 
+
+def solve_pose(rig: TargetRig, rotations: dict[str, np.ndarray], roles: dict[str, int],
+               hips_head: np.ndarray, root_world=None) -> tuple[np.ndarray, np.ndarray]:
+    """World heads (F, B, 3) and rotations (F, B, 3, 3) of every bone of ``rig`` whose mapped
+    bones (``roles``: role -> bone) take the world rotations ``rotations`` (role -> (F, 3, 3))
+    with the hips head at ``hips_head``: the solver ``retarget`` keys with, for baselines
+    posed on the same rig (``metrics.naive_copy``)."""
+    return _Solver(rig, rotations, roles, hips_head, root_world, list(roles)).pose()
+
 def _split_contacts(pos: np.ndarray, toe: int, ankle: int, mask: np.ndarray,
                     toe_mode: np.ndarray) -> list[tuple[int, int, str]]:
     """Contact runs (first, last, "toe"|"heel") of one source foot, split wherever the

@@ -21,6 +21,7 @@ import math
 
 import numpy as np
 
+from ..library.build import LIBRARY_FPS
 from ..tactics.court import BALL_RADIUS
 from .violations import Tolerances, Violation
 
@@ -47,10 +48,16 @@ def uncovered_runs(player: dict, frame_count: int) -> list[tuple[int, int]]:
     return runs
 
 
+def plan_fps(plan: dict) -> float:
+    """The plan's frame rate (``fps``, required by plan@1; the library's when a hand-made
+    plan leaves it out)."""
+    return float(plan.get("fps", LIBRARY_FPS))
+
+
 def _player_checks(plan: dict, tol: Tolerances) -> list[Violation]:
     out = []
     frame_count = int(plan["frame_count"])
-    fps = float(plan.get("fps", 30.0))
+    fps = plan_fps(plan)
     limit = int(round(tol.frozen_seconds * fps))
     for p in plan.get("players", []):
         if not p.get("clips"):
@@ -123,7 +130,7 @@ def _holder_checks(plan: dict) -> list[Violation]:
 def _ball_checks(plan: dict, tol: Tolerances) -> list[Violation]:
     out = []
     frame_count = int(plan["frame_count"])
-    fps = float(plan.get("fps", 30.0))
+    fps = plan_fps(plan)
     ball = np.asarray(plan.get("ball") or np.zeros((0, 3)), dtype=float)
     if ball.shape != (frame_count, 3) or not np.all(np.isfinite(ball)):
         return [Violation("ball_missing", "ball", None, None, float(len(ball)), frame_count,

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import SynthesisError
+from ..errors import LibraryError, SynthesisError
 
 FORMAT = "motion-grammar/plan@1"
 log = logging.getLogger(__name__)
@@ -211,8 +211,8 @@ def init_structures(plan: dict, problem, library, grammar) -> dict[str, tuple[tu
             continue
         tokens = tuple(p.get("action_string", []))
         try:
-            clips = [library.index_of(c["clip_id"]) for c in p.get("clips", [])]
-        except Exception:
+            clips = [library.index_of(str(c.get("clip_id", ""))) for c in p.get("clips", [])]
+        except LibraryError:
             log.info("init plan: %s uses clips this library lacks; bootstrapping", spec.id)
             continue
         if len(clips) != len(tokens) or not tokens:

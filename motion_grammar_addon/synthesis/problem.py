@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import SynthesisError
+from ..library.build import LIBRARY_FPS
 from .timing import order_links
 
 from ..tactics.court import RIM_POSITION
@@ -103,7 +104,7 @@ class Problem:
     ball_holder: str | None
     diagram_json: dict
     element_end: dict = field(default_factory=dict)   # path element -> its last point
-    fps: float = 30.0
+    fps: float = LIBRARY_FPS
     gaits: dict = field(default_factory=dict)    # move element -> walk | run (a script's verb)
     # player -> its side of the precedence links with other players (timing.order_links)
     order_links: dict = field(default_factory=dict)

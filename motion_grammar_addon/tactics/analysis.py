@@ -59,9 +59,6 @@ class DiagramAnalysis:
     def segments(self, player: str) -> tuple[Segment, ...]:
         return self.roles[player].segments
 
-    def constraints_for(self, player: str) -> tuple[Constraint, ...]:
-        return tuple(c for c in self.constraints if c.player == player)
-
     def to_json(self) -> dict:
         """What ``diagram check --json`` prints."""
         return {

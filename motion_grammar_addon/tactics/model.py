@@ -94,9 +94,6 @@ class Diagram:
     def player_ids(self) -> tuple[str, ...]:
         return tuple(p.id for p in self.players)
 
-    def team_of(self, player_id: str) -> str:
-        return self.player(player_id).team
-
     def to_json(self) -> dict[str, Any]:
         """The ``diagram@1`` JSON object (``json.dumps`` it to write a file)."""
         return {

@@ -27,6 +27,7 @@ from typing import Callable
 
 import numpy as np
 
+from ..synthesis.check import plan_fps
 from ..synthesis.plausibility import Term
 from ..synthesis.violations import Violation
 from .staging import MOVE_LABELS, WITH_BALL_LABELS, Staging
@@ -144,7 +145,7 @@ def local_alignment(plan: dict, fps: float) -> tuple[float, list]:
 
 
 def scene_factors(plan: dict, staging: Staging) -> SceneFactors:
-    local, pairs = local_alignment(plan, float(plan.get("fps", 30.0)))
+    local, pairs = local_alignment(plan, plan_fps(plan))
     global_, edges = global_alignment(plan, staging)
     return SceneFactors(local, global_, edges, pairs)
 

@@ -15,7 +15,7 @@ from __future__ import annotations
 import logging
 import re
 from dataclasses import dataclass, field
-from typing import Any, Iterable, Mapping
+from typing import Any, Iterable
 
 import numpy as np
 
@@ -161,7 +161,3 @@ class VerbMapper:
     def best(self, verb: str, prior: MotionPrior | None = None) -> str:
         return self.map(verb, prior).ranked()[0][0]
 
-
-def library_labels(terminals: Mapping[str, int] | Iterable[str]) -> list[str]:
-    """The labels a library offers, in a stable order."""
-    return sorted(terminals)

@@ -25,7 +25,8 @@ from motion_grammar_addon.embedding.corpus import load_corpus, session_of, take_
 from motion_grammar_addon.embedding.crossval import session_folds
 from motion_grammar_addon.embedding.decode import (allowed_transitions, grammar_label_spans,
                                                    sequence_allowed, viterbi_segments)
-from motion_grammar_addon.embedding.discover import boundary_spans, discover_take, local_minima
+from motion_grammar_addon.embedding.discover import discover_take
+from motion_grammar_addon.embedding.segments import boundary_spans, local_minima
 from motion_grammar_addon.embedding.evaluate import boundary_f1, evaluate_model
 from motion_grammar_addon.embedding.events import EventEstimator
 from motion_grammar_addon.errors import LibraryError, MissingDependencyError
@@ -429,7 +430,8 @@ def test_corpus_reads_library_segments_directly(shared_mocap):
 def test_clips_map_back_to_the_file_frames(shared_mocap):
     """A 120 fps CMU file with a converter T-pose: prepared frame f is file frame 1 + 4 f."""
     from motion_grammar_addon.embedding.corpus import prepare_motion
-    from motion_grammar_addon.embedding.discover import ProposedClip, to_source_frames
+    from motion_grammar_addon.embedding.discover import to_source_frames
+    from motion_grammar_addon.embedding.segments import ProposedClip
     raw = read_bvh(shared_mocap / "cmu_mb2/06_01.bvh")
     prepared = prepare_motion(raw)
     assert raw.fps == pytest.approx(120) and prepared.fps == pytest.approx(30)

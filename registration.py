@@ -1,4 +1,4 @@
-"""Shared register/unregister logic for the ``operators`` and ``panels`` packages.
+"""Register/unregister of the add-on's UI packages (``operators``, ``panels``), all or nothing.
 
 A UI module exposes ``classes`` (a tuple registered in order; PropertyGroups first) and may
 define ``register()``/``unregister()`` hooks for anything else (Scene properties, menus,
