@@ -14,9 +14,12 @@ from motion_grammar_addon.errors import SynthesisError
 from motion_grammar_addon.grammar import load_grammar
 from motion_grammar_addon.library import default_library_path, load_library
 from motion_grammar_addon.synthesis import Weights
+from motion_grammar_addon.library.build import LIBRARY_FPS
+from motion_grammar_addon.synthesis.check import check_plan, plan_fps
 from motion_grammar_addon.synthesis.features import LibraryFeatures
 from motion_grammar_addon.synthesis.instantiate import compose, instantiate
 from motion_grammar_addon.synthesis.mcmc import Chain, SceneEval, list_terminals
+from motion_grammar_addon.synthesis.plan import init_structures
 from motion_grammar_addon.synthesis.plausibility import Context, build_factors
 from motion_grammar_addon.synthesis.problem import compile_problem
 from motion_grammar_addon.synthesis.run import initial_players
@@ -125,3 +128,34 @@ def test_weights_are_overridable_and_checked():
     assert w.c_path == 0.3 and w.c_pos == Weights().c_pos
     with pytest.raises(SynthesisError):
         Weights.from_dict({"c_nonsense": 1})
+
+
+def test_an_init_plan_with_clips_the_library_lacks_is_bootstrapped(setup):
+    """``init_structures`` reuses every player whose clips this library holds; a clip it lacks
+    (the LibraryError ``index_of`` raises) drops that player only; a bug still raises."""
+    ctx, grammar, players = setup
+    library = ctx.features.library
+    plan = {"players": [
+        {"id": spec.id, "team": spec.team, "action_string": list(st.tokens),
+         "clips": [{"clip_id": library.clips[int(c)].clip_id} for c in st.clips]}
+        for spec, st in zip(ctx.problem.players, players)]}
+    reused = init_structures(plan, ctx.problem, library, grammar)
+    assert set(reused) == {spec.id for spec in ctx.problem.players}
+    first = plan["players"][0]
+    first["clips"][0]["clip_id"] = "s_999_9_9:0-9:walk"
+    reused = init_structures(plan, ctx.problem, library, grammar)
+    assert first["id"] not in reused and len(reused) == len(ctx.problem.players) - 1
+    with pytest.raises(AttributeError):          # not a missing clip: surfaces
+        init_structures(plan, ctx.problem, None, grammar)
+
+
+def test_plan_checks_read_the_plans_fps():
+    """A 20-frame still run is frozen at the library's 30 fps (the default when a plan has no
+    ``fps``: 0.67 s > 0.5 s) and not at 60 fps (0.33 s)."""
+    plan = {"frame_count": 30, "players": [
+        {"id": "A", "clips": [{"start_frame": 0, "end_frame": 9}]}]}
+    frozen = lambda p: [v for v in check_plan(p) if v["rule"] == "frozen"]
+    assert plan_fps(plan) == LIBRARY_FPS
+    (row,) = frozen(plan)
+    assert row["value"] == pytest.approx(20 / LIBRARY_FPS, abs=1e-4)     # rounded in JSON
+    assert frozen({**plan, "fps": 60.0}) == []
