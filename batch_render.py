@@ -206,8 +206,9 @@ def synthesise(diagram, library, args):
     return job.result
 
 
-def animate(path: Path, library, args) -> tuple[dict, bool]:
-    """A script file -> plan@1 through the text-to-animation engine."""
+def animate(path: Path, library, args):
+    """A script file -> ``ScriptResult`` (plan@1 and the scene the synthesiser evaluated)
+    through the text-to-animation engine."""
     from motion_grammar.motion_grammar_addon.errors import TextError
     from motion_grammar.motion_grammar_addon.text import animate as text_anim, staging
     scene = staging.read_scene_file(args.scene) if args.scene else {}
@@ -221,7 +222,7 @@ def animate(path: Path, library, args) -> tuple[dict, bool]:
                                       name=path.stem)
     for problem in result.problems:
         log.warning("%s: %s", path.name, problem)
-    return result.plan, result.feasible
+    return result
 
 
 def plan_violations(plan: dict, violations: list[dict] | None = None) -> list[dict]:
@@ -256,12 +257,13 @@ def run_one(bpy, name: str, source: Path | None, library, args, start: StartFile
            "synth_s": 0.0, "render_s": 0.0, "message": ""}
     t0 = time.perf_counter()
     scene = start.enter(bpy)
-    scene_motion = None      # the synthesiser's evaluation (SynthesisResult.scene, issue 13)
+    scene_motion = None      # the synthesiser's evaluation (SynthesisResult / ScriptResult.scene)
     if script is not None:
         t = time.perf_counter()
-        plan, feasible = animate(script, library, args)
+        result = animate(script, library, args)
         row["synth_s"] = time.perf_counter() - t
-        row["feasible"] = feasible
+        plan, scene_motion = result.plan, result.scene
+        row["feasible"] = bool(result.feasible)
     elif plan is None:
         if source is not None:
             diagram = load_diagram(source)
@@ -277,7 +279,7 @@ def run_one(bpy, name: str, source: Path | None, library, args, start: StartFile
         t = time.perf_counter()
         result = synthesise(diagram, library, args)
         row["synth_s"] = time.perf_counter() - t
-        plan, scene_motion = result.plan, getattr(result, "scene", None)
+        plan, scene_motion = result.plan, result.scene
         row["feasible"] = bool(result.feasible)
     table = plan_violations(plan)
     row["feasible"] = not table if row["feasible"] is None else bool(row["feasible"] and not table)

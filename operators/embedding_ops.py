@@ -344,8 +344,9 @@ def _read_rows(csv_path: Path) -> list[tuple[str, int, int, str, int]]:
 
 def add_accepted(scene, progress=None) -> tuple[int, int, "library_store.ImportReport | None"]:
     """Add accepted, not yet added clips to the library. Returns (clips asked, rows new to
-    the CSV, E's import report or None when nothing was asked). On failure the CSV is put
-    back as it was and the scene is unchanged (``import_sources`` rolls its part back)."""
+    the CSV, the library import's report or None when nothing was asked). On failure the CSV
+    is put back as it was and the scene is unchanged (``import_sources`` rolls its part
+    back)."""
     props = settings_of(scene)
     todo = [item for item in props.proposals if item.state == 'ACCEPTED' and not item.added_clip]
     if not todo:

@@ -4,10 +4,11 @@ Parse reads the script on the main thread with the engine's ``text.extract_scrip
 a JSON report (chains per character, problems per sentence, which named places were found in
 the scene) that the panel draws. Animate script snapshots the scene's object positions on the
 main thread, then runs the engine's ``text.animate_script`` in a worker thread that never
-touches bpy (H's ``SynthesisJob``, a ``blender_io.jobs.Job``, with the worker's run replaced),
-polls it from a modal timer (``operators._common.JobOperator``: progress in the status bar and
-the panel, Esc or Cancel stops it) and applies the plan on the main thread with H's
-``nla.apply_plan`` in the operator's one undo step; a failed or cancelled run changes nothing.
+touches bpy (``blender_io.synthesis_job.SynthesisJob``, a ``blender_io.jobs.Job``, with the
+worker's run replaced), polls it from a modal timer (``operators._common.JobOperator``: progress
+in the status bar and the panel, Esc or Cancel stops it) and writes the scene the synthesiser
+evaluated (``ScriptResult.scene``) on the main thread with ``nla.apply_scene`` in the
+operator's one undo step; a failed or cancelled run changes nothing.
 In background mode ``execute`` runs the same job and waits.
 
 The last plan of each script is stored on its Text datablock (``mg_script_plan``), so editing
@@ -245,17 +246,15 @@ def script_inputs(context) -> ScriptInputs:
 
 
 def apply_outcome(context, outcome: ScriptOutcome, inputs: ScriptInputs) -> str:
-    """Build the script's scene (main thread): engine checks first, then one pass of bpy writes."""
-    from ..motion_grammar_addon.scene.poses import player_motions
+    """Build the script's scene (main thread): the scene the synthesiser evaluated
+    (``ScriptResult.scene``) is written as it is, not evaluated again."""
     result = outcome.result
     plan = result.plan
-    motions = player_motions(plan, inputs.library)   # engine-side checks before any bpy write
     basketball = result.staging.domain == "basketball"
     scene = context.scene
     if basketball:
         play_mod.ensure_court(scene)
-    built = nla.apply_plan(plan, inputs.library, scene=scene, motions=motions,
-                           with_ball=basketball)
+    built = nla.apply_scene(result.scene, inputs.library, scene=scene, with_ball=basketball)
     text_block = bpy.data.texts.get(inputs.text_name)
     if text_block is not None:
         text_block[PLAN_PROP] = json.dumps(plan)

@@ -154,7 +154,7 @@ def apply_result(context, job: SynthesisJob) -> str:
     # is, not evaluated again; the play camera frames it unless the animator has a camera of
     # their own
     play_mod.build_play(plan, job.inputs.library, scene,
-                        scene_motion=getattr(result, "scene", None),
+                        scene_motion=result.scene,
                         frame_camera=render.animator_camera(scene) is None)
     props = settings(context)
     props.last_feasible = bool(result.feasible)

@@ -17,14 +17,15 @@ from __future__ import annotations
 import logging
 import math
 import time
-from dataclasses import dataclass, field
-from typing import Callable, Iterable, Mapping
+from dataclasses import dataclass, field, replace
+from typing import Iterable, Mapping
 
 import numpy as np
 
 from ..cancel import CancelToken
 from ..errors import DiagramError, SynthesisError, TextError
 from ..progress import Progress, ProgressFn
+from ..scene.evaluate import SceneMotion
 from .extract import extract_script
 from .factors import scene_factors, word_factors
 from .mapping import MotionPrior, VerbMapper
@@ -99,7 +100,8 @@ def violation_problems(plan: dict, staging: Staging) -> list[Problem]:
 class ScriptResult:
     """``missing``: the actions the script asks for that the scene does not act (a verb
     nobody does, a sentence with no verb, an action staged as nothing), each at its
-    sentence; ``complete`` is a feasible scene with none missing."""
+    sentence; ``complete`` is a feasible scene with none missing. ``scene``: the plan
+    evaluated once by the synthesiser (``SynthesisResult.scene``), what Blender writes."""
 
     plan: dict
     parsed: ParsedScript
@@ -108,6 +110,7 @@ class ScriptResult:
     feasible: bool
     seconds: float
     energy: float
+    scene: SceneMotion
     relabels: dict = field(default_factory=dict)
     missing: list[Problem] = field(default_factory=list)
 
@@ -150,21 +153,6 @@ def missing_actions(parsed: ParsedScript, staging: Staging,
                                       f"scene (no {step['motion']} could be staged)",
                                       severity="error"))
     return out
-
-
-def _as_progress(progress: ProgressFn | None) -> Callable[[object], None] | None:
-    """The synthesiser's reports (a Progress, or a dict of numbers) as Progress records."""
-    if progress is None:
-        return None
-
-    def forward(report: object) -> None:
-        if isinstance(report, Progress):
-            progress(report)
-            return
-        values = {k: float(v) for k, v in dict(report).items()
-                  if isinstance(v, (int, float)) and not isinstance(v, bool)}
-        progress(Progress("sampling the scene", stage="sampling", values=values))
-    return forward
 
 
 def _missing_clip_problems(parsed: ParsedScript, labels: Mapping, mapper: VerbMapper,
@@ -225,7 +213,7 @@ class _Sampler:
     scene: Mapping[str, tuple[float, float]] | None
     seed: int
     name: str
-    progress: Callable | None
+    progress: ProgressFn | None
     cancel: CancelToken | None
 
     def run(self, labels: dict, limit: float, init_plan: dict | None = None) -> _Run:
@@ -313,7 +301,8 @@ def _script_result(text: str, parsed: ParsedScript, run: _Run, clip_problems: li
                     "problems": [p.to_dict() for p in problems]}
     return ScriptResult(plan=plan, parsed=parsed, staging=staging, problems=problems,
                         feasible=result.feasible, seconds=time.perf_counter() - started,
-                        energy=run.energy, relabels=stats,
+                        energy=run.energy, scene=replace(result.scene, plan=plan),
+                        relabels=stats,
                         missing=missing_actions(parsed, staging, result.plan))
 
 
@@ -339,7 +328,7 @@ def animate_script(text: str, library, *, grammar="basketball",
     clip_problems = _missing_clip_problems(parsed, labels, mapper, library)
     jumps = max(0, relabel_jumps)
     sampler = _Sampler(parsed, mapper, library, grammar, scene, seed, name,
-                       _as_progress(progress), cancel)
+                       progress, cancel)
     first = sampler.run(labels, time_limit * (0.6 if jumps else 1.0), init)  # most of the time
     best, stats = _relabel(sampler, first, jumps, started + time_limit,
                            np.random.default_rng(seed), cancel)

@@ -310,3 +310,30 @@ def test_worker_job_plans_without_touching_the_scene(addon, ops):
     assert {p["id"] for p in outcome.result.plan["players"]} == {"A1", "A2"}
     assert outcome.places.found == {"basket": (0, 3)}    # a scene object beats the landmark
     assert _data_counts() == before                       # only the main thread builds
+
+
+@needs_text
+def test_animate_writes_the_synthesised_scene_without_evaluating_it_again(addon, ops, mg,
+                                                                          monkeypatch):
+    """Apply (main thread) writes ``ScriptResult.scene``, the evaluation the synthesiser made
+    in the worker: no plan is evaluated again, and the rigs move as that record says."""
+    lib = ops._library(bpy.context)
+    job = ops.ScriptJob(ops.ScriptInputs(text=PLAY, library=lib, objects={}, name="Once",
+                                         text_name="Once", time_limit=2.0)).start()
+    assert job.wait() == "done", job.error
+
+    def evaluated_again(*args, **kwargs):
+        raise AssertionError("the plan was evaluated again on the main thread")
+    monkeypatch.setattr(mg("blender_io.nla"), "evaluate_plan", evaluated_again)
+    monkeypatch.setattr(mg("motion_grammar_addon.scene.evaluate"), "evaluate_plan",
+                        evaluated_again)
+    monkeypatch.setattr(mg("motion_grammar_addon.scene.poses"), "player_motions",
+                        evaluated_again)
+    ops.apply_outcome(bpy.context, job.result, job.inputs)
+    record = job.result.result.scene
+    rigs = _rigs()
+    assert set(rigs) == set(record.players) == {"A1", "A2"}
+    for frame in (0, record.frame_count // 2, record.frame_count - 1):
+        for pid, rig in rigs.items():
+            want = record.world_positions(pid)[frame, 0, :2]
+            assert np.hypot(*(_root_xy(rig, 1 + frame) - want)) < 0.02, (pid, frame)

@@ -4,7 +4,7 @@ Every import counts, the ones at the top of a module and the ones inside a funct
 lazy import hides a cycle from Python's loader, not from a reader. `from . import x` names the
 module `x` when it is one, else the package's `__init__`. The add-on is read as one package
 (repo root = its `__init__`, as Blender loads it); plain modules beside it (batch_render.py)
-are read with the engine on `sys.path`, as they run.
+import it as `motion_grammar` (as they run).
 """
 
 from __future__ import annotations
@@ -37,16 +37,23 @@ def _sources() -> dict[str, Path]:
     return found
 
 
+def _absolute(dotted: str) -> str:
+    """An absolute module name as an add-on module name (``motion_grammar.x``: batch_render.py
+    imports the add-on under that name)."""
+    parts = dotted.split(".")
+    return ".".join([ADDON, *(parts[1:] if parts[0] == "motion_grammar" else parts)])
+
+
 def _resolve(importer: str, is_package: bool, node: ast.ImportFrom | ast.Import,
              modules: set[str]) -> list[str]:
     """The add-on modules one import statement loads (empty for third-party imports)."""
     if isinstance(node, ast.Import):
-        names = [f"{ADDON}.{alias.name}" for alias in node.names]
+        names = [_absolute(alias.name) for alias in node.names]
         return [name for name in names if name in modules]
     if node.level == 0:
-        base = f"{ADDON}.{node.module}" if node.module else ""
-        if base not in modules:              # stdlib / third party (or `motion_grammar_addon`
-            return []                        # on sys.path: batch_render), resolved below
+        base = _absolute(node.module or "")
+        if base not in modules:              # stdlib / third party
+            return []
     else:
         package = importer if is_package else importer.rsplit(".", 1)[0]
         for _ in range(node.level - 1):
@@ -104,12 +111,7 @@ def import_graph() -> dict[str, set[str]]:
         is_package = path.name == "__init__.py"
         edges: set[str] = set()
         for node in _runtime_nodes(tree):
-            if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module and \
-                    node.module.split(".")[0] == "motion_grammar_addon":
-                # a root script with the engine on sys.path: same modules, absolute name
-                node = ast.ImportFrom(module=node.module, names=node.names, level=0)
-                edges.update(_resolve(name, is_package, node, modules))
-            elif isinstance(node, (ast.Import, ast.ImportFrom)):
+            if isinstance(node, (ast.Import, ast.ImportFrom)):
                 edges.update(_resolve(name, is_package, node, modules))
         edges.discard(name)
         graph[name] = edges
@@ -182,6 +184,7 @@ def test_graph_sees_lazy_imports():
     assert (f"{ADDON}.blender_io.export", f"{ADDON}.blender_io.nla") in lazy        # in a function
     assert f"{ADDON}.blender_io.nla" in graph[f"{ADDON}.blender_io.export"]
     assert f"{ADDON}.registration" in graph[f"{ADDON}.panels"]                    # `from ..x`
+    assert f"{ADDON}.blender_io.play" in graph[f"{ADDON}.batch_render"]   # `motion_grammar.x`
     assert f"{engine}.motion.bvh" in graph[f"{engine}.library.build"] or \
         f"{engine}.motion" in graph[f"{engine}.library.build"]
     # a cycle made up here is found; a package and its own submodules are not one

@@ -15,6 +15,8 @@ import numpy as np
 import pytest
 
 from motion_grammar_addon.errors import TextError
+from motion_grammar_addon.progress import Progress
+from motion_grammar_addon.scene.evaluate import evaluate_plan
 from motion_grammar_addon.text import extract_script
 from motion_grammar_addon.text.animate import ScriptPlayError, animate_script
 from motion_grammar_addon.text.staging import stage_script
@@ -45,9 +47,21 @@ def test_basketball_script_stages_a_valid_diagram(library_mapper):
 
 
 def test_script_to_plan_acts_out_the_pass_and_layup(sample_library, library_mapper):
+    reports = []
     result = animate_script("A1 passes the ball to A2, who drives to the basket and lays it in.",
-                            sample_library, mapper=library_mapper, seed=1, time_limit=8.0)
+                            sample_library, mapper=library_mapper, seed=1, time_limit=8.0,
+                            progress=reports.append)
     plan = result.plan
+    # one progress record all the way (reading, then the sampler's rounds)
+    assert all(isinstance(r, Progress) for r in reports)
+    assert {"reading", "sampling"} <= {r.stage for r in reports}
+    # the scene Blender writes (ScriptResult.scene) is the plan's own evaluation, made once
+    # by the synthesiser, with the script's plan (its text section) as its plan
+    again = evaluate_plan(plan, sample_library)
+    assert result.scene.plan is plan and list(result.scene.players) == list(again.players)
+    for pid in again.players:
+        assert np.array_equal(result.scene.world_positions(pid), again.world_positions(pid))
+    assert np.array_equal(result.scene.ball, again.ball)
     assert plan["format"] == "motion-grammar/plan@1" and result.feasible, plan["violations"]
     a1, a2 = _player(plan, "A1"), _player(plan, "A2")
     assert "pass" in a1["action_string"]
