@@ -126,6 +126,35 @@ def fold_autoencoder(takes: list[Take], terminals: list[str], held: list[str],
                                                                  frame_stride=stride))
 
 
+def _fold_features(model, pca, labelled, speeds) -> dict[str, dict[str, np.ndarray]]:
+    """Per feature set, per labelled take: the frames a fold's heads are scored on."""
+    feats: dict[str, dict[str, np.ndarray]] = {}
+    for t in labelled:
+        z = model.standardise(t.features)
+        ae = model.features(t.features)
+        p = pca.transform(z).astype(np.float32)
+        root = t.root
+        feats.setdefault("raw pose", {})[t.name] = z
+        feats.setdefault("raw pose + root", {})[t.name] = np.hstack([z, root])
+        feats.setdefault("raw pose + root + joint speeds", {})[t.name] = np.hstack(
+            [z, root, speeds[t.name]])
+        for c in (2, 6, 32):
+            feats.setdefault(f"PCA {c} + root", {})[t.name] = np.hstack([p[:, :c], root])
+        feats.setdefault("AE features (418)", {})[t.name] = ae
+        feats.setdefault("AE features + root", {})[t.name] = np.hstack([ae, root])
+        feats.setdefault("AE 2 codes + root", {})[t.name] = np.hstack([ae[:, -2:], root])
+    return feats
+
+
+def _summary(results: dict[str, dict]) -> dict[str, dict]:
+    """Mean, standard deviation and per-fold values of every score of every row."""
+    return {name: {m: {"mean": round(float(np.mean([f[m] for f in r["folds"]])), 4),
+                       "std": round(float(np.std([f[m] for f in r["folds"]])), 4),
+                       "folds": [round(f[m], 4) for f in r["folds"]]}
+                   for m in r["folds"][0]}
+            for name, r in results.items()}
+
+
 def main() -> int:
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(message)s")
     ap = argparse.ArgumentParser()
@@ -158,21 +187,7 @@ def main() -> int:
         all_train = [t for t in takes if session_of(t) not in held_sessions]
         x_std = model.standardise(np.concatenate([t.features for t in all_train]))
         pca = PCA.fit(x_std, 32)
-        feats: dict[str, dict[str, np.ndarray]] = {}
-        for t in labelled:
-            z = model.standardise(t.features)
-            ae = model.features(t.features)
-            p = pca.transform(z).astype(np.float32)
-            root = t.root
-            feats.setdefault("raw pose", {})[t.name] = z
-            feats.setdefault("raw pose + root", {})[t.name] = np.hstack([z, root])
-            feats.setdefault("raw pose + root + joint speeds", {})[t.name] = np.hstack(
-                [z, root, speeds[t.name]])
-            for c in (2, 6, 32):
-                feats.setdefault(f"PCA {c} + root", {})[t.name] = np.hstack([p[:, :c], root])
-            feats.setdefault("AE features (418)", {})[t.name] = ae
-            feats.setdefault("AE features + root", {})[t.name] = np.hstack([ae, root])
-            feats.setdefault("AE 2 codes + root", {})[t.name] = np.hstack([ae[:, -2:], root])
+        feats = _fold_features(model, pca, labelled, speeds)
         for name, f in feats.items():
             for w in ([5] if name not in ("raw pose + root", "AE features + root")
                       else widths):
@@ -190,12 +205,7 @@ def main() -> int:
         row = score(train, held, f, 5, k)
         results[f"within sessions: {name} w5"] = {"folds": [row]}
         log.info("within sessions %-30s %s", name, row)
-    summary = {}
-    for name, r in results.items():
-        summary[name] = {m: {"mean": round(float(np.mean([f[m] for f in r["folds"]])), 4),
-                             "std": round(float(np.std([f[m] for f in r["folds"]])), 4),
-                             "folds": [round(f[m], 4) for f in r["folds"]]}
-                         for m in r["folds"][0]}
+    summary = _summary(results)
     print(f"{'features, window':<48} {'accuracy':>16} {'seen terminals':>16} "
           f"{'±5 frames':>16}")
     for name, row in summary.items():

@@ -157,6 +157,30 @@ def _wrap(angle: np.ndarray) -> np.ndarray:
     return (angle + np.pi) % (2 * np.pi) - np.pi
 
 
+def _follow_root_path(player: dict, frame_count: int, root: np.ndarray, rot: np.ndarray,
+                      heading: np.ndarray) -> np.ndarray | None:
+    """Move the placed clips' root onto the plan's ``root_path`` (x, y and heading; in
+    place), which the plan states; returns it (heading in radians), None without one."""
+    if player.get("root_path") is None:
+        return None
+    pid = player.get("id", "?")
+    target = np.asarray(player["root_path"], dtype=np.float64)
+    if target.shape != (frame_count, 3):
+        raise MotionGrammarError(
+            f"root_path has shape {target.shape}, expected ({frame_count}, 3)",
+            where=f"plan player {pid}", hint="root_path needs one [x, y, heading_deg] per frame")
+    target = target.copy()
+    target[:, 2] = np.radians(target[:, 2])
+    residual = np.linalg.norm(target[:, :2] - root[:, :2], axis=1)
+    if residual.max() > 0.05:
+        log.info("player %s: plan root_path differs from the placed clips by up to %.3f m; "
+                 "following root_path", pid, residual.max())
+    turn = _wrap(target[:, 2] - heading)
+    root[:, :2] = target[:, :2]
+    rot[:, 0] = quat_mul(quat_about_z(turn), rot[:, 0])
+    return target
+
+
 def player_motion(player: dict, library, frame_count: int,
                   lookup: dict[str, int] | None = None, stitch: bool = True,
                   lock_feet_at_seams: bool = True, headings: dict | None = None,
@@ -211,22 +235,7 @@ def player_motion(player: dict, library, frame_count: int,
     idx[idx < 0] = first
     root, rot, heading, source = root[idx], rot[idx], heading[idx], source[idx]
 
-    target = None
-    if player.get("root_path") is not None:
-        target = np.asarray(player["root_path"], dtype=np.float64)
-        if target.shape != (frame_count, 3):
-            raise MotionGrammarError(
-                f"root_path has shape {target.shape}, expected ({frame_count}, 3)",
-                where=f"plan player {pid}", hint="root_path needs one [x, y, heading_deg] per frame")
-        target = target.copy()
-        target[:, 2] = np.radians(target[:, 2])
-        residual = np.linalg.norm(target[:, :2] - root[:, :2], axis=1)
-        if residual.max() > 0.05:
-            log.info("player %s: plan root_path differs from the placed clips by up to %.3f m; "
-                     "following root_path", pid, residual.max())
-        turn = _wrap(target[:, 2] - heading)
-        root[:, :2] = target[:, :2]
-        rot[:, 0] = quat_mul(quat_about_z(turn), rot[:, 0])
+    target = _follow_root_path(player, frame_count, root, rot, heading)
     raw_positions = pose_kinematics(skeleton, root, rot) if raw else None
     seams = [i.start for i in instances[1:] if 0 < i.start < frame_count]
     if stitch:

@@ -39,15 +39,36 @@ def _angle(a: float, b: float) -> float:
 
 
 def check_plan(plan: dict) -> list[str]:
-    """Recompute the violations of a plan@1 file from its own data only."""
-    # Over 80 lines on purpose: a checklist of the plan@1 rules, one block a rule, so a failure
-    # names the rule.
-    problems: list[str] = []
-    diagram = plan["diagram"]
+    """Recompute the violations of a plan@1 file from its own data only (the tests'
+    independent checker: one function a plan@1 rule, so a failure names the rule)."""
     n = plan["frame_count"]
     players = {p["id"]: p for p in plan["players"]}
     paths = {pid: np.asarray(p["root_path"], dtype=float) for pid, p in players.items()}
-    # completeness: a root pose per frame, a ball position per frame, contiguous clips
+    problems = _completeness_problems(plan, players, paths)
+    problems += _start_problems(plan["diagram"], paths)
+    events = plan["events"]
+    by_element: dict[int, list[dict]] = {}
+    for e in events:
+        by_element.setdefault(e["element"], []).append(e)
+    for idx, el in enumerate(plan["diagram"]["elements"]):
+        evs = {e["type"]: e for e in by_element.get(idx, [])}
+        if el["type"] == "pass":
+            problems += _pass_problems(idx, el, evs, paths, plan)
+        elif el["type"] == "shoot":
+            problems += _shot_problems(idx, el, evs, paths, n)
+        elif el["type"] == "screen":
+            problems += _screen_problems(idx, el, evs, paths, n)
+            if evs.get("screen") is None or evs.get("push") is None:
+                continue                     # no screen events: no path end to reach either
+        if el["type"] in ("move", "screen", "feint"):
+            problems += _path_end_problems(idx, el, events, paths, n)
+    return problems + _collision_problems(players, events, paths, n)
+
+
+def _completeness_problems(plan: dict, players: dict, paths: dict) -> list[str]:
+    """A root pose per frame, a ball position per frame, contiguous clips placed on the path."""
+    n = plan["frame_count"]
+    problems = []
     for pid, p in players.items():
         if paths[pid].shape != (n, 3):
             problems.append(f"{pid}: root_path has {len(paths[pid])} rows for {n} frames")
@@ -64,76 +85,97 @@ def check_plan(plan: dict) -> list[str]:
             problems.append(f"{pid}: clips do not follow the action string")
     if np.asarray(plan["ball"]).shape != (n, 3):
         problems.append("ball path is not one [x, y, z] per frame")
-    # start positions (f_pos)
+    return problems
+
+
+def _start_problems(diagram: dict, paths: dict) -> list[str]:
+    """Start positions (f_pos): every player starts on its circle."""
+    problems = []
     for d in diagram["players"]:
         pos = paths[d["id"]][0, :2]
         if np.hypot(*(pos - d["at"])) > TOL["start"]:
             problems.append(f"{d['id']}: starts {np.hypot(*(pos - d['at'])):.2f} m off its circle")
-    events = plan["events"]
-    by_element: dict[int, list[dict]] = {}
-    for e in events:
-        by_element.setdefault(e["element"], []).append(e)
-    elements = diagram["elements"]
-    for idx, el in enumerate(elements):
-        evs = {e["type"]: e for e in by_element.get(idx, [])}
-        if el["type"] == "pass":
-            rel, cat = evs.get("release"), evs.get("catch")
-            if rel is None or cat is None:
-                problems.append(f"element {idx}: pass without release and catch events")
-                continue
-            pr = paths[el["from"]][min(rel["frame"], n - 1)]
-            pc = paths[el["to"]][min(cat["frame"], n - 1)]
-            d = math.hypot(pc[0] - pr[0], pc[1] - pr[1])
-            dt = cat["frame"] - rel["frame"]
-            lo = d / TOL["speed_max"] * plan["fps"] - TOL["synch"]
-            hi = d / TOL["speed_min"] * plan["fps"] + TOL["synch"]
-            if not lo - 1 <= dt <= hi + 1:
-                problems.append(f"element {idx}: catch {dt} frames after release, not in "
-                                f"[{lo:.0f}, {hi:.0f}] for {d:.1f} m")
-            face = math.degrees(math.atan2(pc[1] - pr[1], pc[0] - pr[0]))
-            if _angle(face, pr[2]) > TOL["pass_facing"] + 1:
-                problems.append(f"element {idx}: passer faces {_angle(face, pr[2]):.0f} deg off")
-        elif el["type"] == "shoot":
-            shot = evs.get("shot")
-            if shot is None:
-                problems.append(f"element {idx}: no shot event")
-                continue
-            ps = paths[el["player"]][min(shot["frame"], n - 1)]
-            d = math.hypot(ps[0], ps[1])
-            if shot["terminal"] == "layup" and d > TOL["layup_max"] + 0.05:
-                problems.append(f"element {idx}: layup from {d:.2f} m")
-            if shot["terminal"] == "shoot" and d < TOL["shoot_min"] - 0.05:
-                problems.append(f"element {idx}: jump shot from {d:.2f} m")
-            face = math.degrees(math.atan2(-ps[1], -ps[0]))
-            if _angle(face, ps[2]) > TOL["shot_facing"] + 1:
-                problems.append(f"element {idx}: shooter faces {_angle(face, ps[2]):.0f} deg off")
-        elif el["type"] == "screen":
-            scr, push = evs.get("screen"), evs.get("push")
-            if scr is None or push is None:
-                problems.append(f"element {idx}: screen without screen and push events")
-                continue
-            if abs(scr["frame"] - push["frame"]) > TOL["screen_gap"]:
-                problems.append(f"element {idx}: push {push['frame'] - scr['frame']} frames off")
-            a = paths[el["player"]][min(scr["frame"], n - 1)]
-            b = paths[el["on"]][min(scr["frame"], n - 1)]
-            if math.hypot(a[0] - b[0], a[1] - b[1]) > TOL["screen_contact"] + 0.01:
-                problems.append(f"element {idx}: screen contact {math.hypot(a[0]-b[0], a[1]-b[1]):.2f} m")
-        if el["type"] in ("move", "screen", "feint"):
-            # the path's end must be reached by the player's next event (or its last frame)
-            pid = el["player"]
-            later = sorted(e["frame"] for e in events if e["player"] == pid
-                           and e["element"] > idx and e["type"] != "release")
-            mine = [e for e in events if e["player"] == pid and e["element"] == idx]
-            # the end of a drawn path is met at the first later event of this player
-            # (a feint happens along its path, so its own event does not end the path)
-            frames = ([mine[0]["frame"]] if mine and el["type"] != "feint" else []) + later
-            end = np.asarray(el["path"][-1])
-            reach = np.hypot(*(paths[pid][:, :2] - end).T)
-            window = reach[: (min(frames) + 1 if frames else n)]
-            if window.min() > TOL["path_end"] + 0.01:
-                problems.append(f"element {idx}: {pid} never comes within "
-                                f"{TOL['path_end']} m of its path end ({window.min():.2f} m)")
-    # collisions between roots, except screener and screened defender around the screen
+    return problems
+
+
+def _pass_problems(idx: int, el: dict, evs: dict, paths: dict, plan: dict) -> list[str]:
+    """A pass has its release and catch, a flight time the ball's speed allows, and a passer
+    facing the receiver."""
+    n = plan["frame_count"]
+    rel, cat = evs.get("release"), evs.get("catch")
+    if rel is None or cat is None:
+        return [f"element {idx}: pass without release and catch events"]
+    problems = []
+    pr = paths[el["from"]][min(rel["frame"], n - 1)]
+    pc = paths[el["to"]][min(cat["frame"], n - 1)]
+    d = math.hypot(pc[0] - pr[0], pc[1] - pr[1])
+    dt = cat["frame"] - rel["frame"]
+    lo = d / TOL["speed_max"] * plan["fps"] - TOL["synch"]
+    hi = d / TOL["speed_min"] * plan["fps"] + TOL["synch"]
+    if not lo - 1 <= dt <= hi + 1:
+        problems.append(f"element {idx}: catch {dt} frames after release, not in "
+                        f"[{lo:.0f}, {hi:.0f}] for {d:.1f} m")
+    face = math.degrees(math.atan2(pc[1] - pr[1], pc[0] - pr[0]))
+    if _angle(face, pr[2]) > TOL["pass_facing"] + 1:
+        problems.append(f"element {idx}: passer faces {_angle(face, pr[2]):.0f} deg off")
+    return problems
+
+
+def _shot_problems(idx: int, el: dict, evs: dict, paths: dict, n: int) -> list[str]:
+    """A shot event, a layup near the rim, a jump shot not under it, the shooter facing it."""
+    shot = evs.get("shot")
+    if shot is None:
+        return [f"element {idx}: no shot event"]
+    problems = []
+    ps = paths[el["player"]][min(shot["frame"], n - 1)]
+    d = math.hypot(ps[0], ps[1])
+    if shot["terminal"] == "layup" and d > TOL["layup_max"] + 0.05:
+        problems.append(f"element {idx}: layup from {d:.2f} m")
+    if shot["terminal"] == "shoot" and d < TOL["shoot_min"] - 0.05:
+        problems.append(f"element {idx}: jump shot from {d:.2f} m")
+    face = math.degrees(math.atan2(-ps[1], -ps[0]))
+    if _angle(face, ps[2]) > TOL["shot_facing"] + 1:
+        problems.append(f"element {idx}: shooter faces {_angle(face, ps[2]):.0f} deg off")
+    return problems
+
+
+def _screen_problems(idx: int, el: dict, evs: dict, paths: dict, n: int) -> list[str]:
+    """A screen has its screen and push events close in time, screener and defender in
+    contact."""
+    scr, push = evs.get("screen"), evs.get("push")
+    if scr is None or push is None:
+        return [f"element {idx}: screen without screen and push events"]
+    problems = []
+    if abs(scr["frame"] - push["frame"]) > TOL["screen_gap"]:
+        problems.append(f"element {idx}: push {push['frame'] - scr['frame']} frames off")
+    a = paths[el["player"]][min(scr["frame"], n - 1)]
+    b = paths[el["on"]][min(scr["frame"], n - 1)]
+    if math.hypot(a[0] - b[0], a[1] - b[1]) > TOL["screen_contact"] + 0.01:
+        problems.append(f"element {idx}: screen contact {math.hypot(a[0]-b[0], a[1]-b[1]):.2f} m")
+    return problems
+
+
+def _path_end_problems(idx: int, el: dict, events: list[dict], paths: dict, n: int) -> list[str]:
+    """The path's end must be reached by the player's next event (or its last frame)."""
+    pid = el["player"]
+    later = sorted(e["frame"] for e in events if e["player"] == pid
+                   and e["element"] > idx and e["type"] != "release")
+    mine = [e for e in events if e["player"] == pid and e["element"] == idx]
+    # the end of a drawn path is met at the first later event of this player
+    # (a feint happens along its path, so its own event does not end the path)
+    frames = ([mine[0]["frame"]] if mine and el["type"] != "feint" else []) + later
+    end = np.asarray(el["path"][-1])
+    reach = np.hypot(*(paths[pid][:, :2] - end).T)
+    window = reach[: (min(frames) + 1 if frames else n)]
+    if window.min() > TOL["path_end"] + 0.01:
+        return [f"element {idx}: {pid} never comes within "
+                f"{TOL['path_end']} m of its path end ({window.min():.2f} m)"]
+    return []
+
+
+def _collision_problems(players: dict, events: list[dict], paths: dict, n: int) -> list[str]:
+    """Collisions between roots, except screener and screened defender around the screen."""
+    problems = []
     ids = sorted(players)
     contact = []
     for e in events:
