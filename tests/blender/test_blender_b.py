@@ -46,8 +46,6 @@ def _court_parts() -> list[str]:
 
 @pytest.fixture
 def court_blend(tmp_path) -> Path:
-    if not SAMPLE.is_file():
-        pytest.skip("sample_blends/pass_and_shoot.blend not built (sample_blends/make_sample.py)")
     blend = tmp_path / "court.blend"
     shutil.copy2(SAMPLE, blend)
     return blend

@@ -20,16 +20,6 @@ import pytest
 REPO = Path(__file__).resolve().parents[2]
 
 
-def _has_torch() -> bool:
-    try:
-        import torch  # noqa: F401
-    except ImportError:
-        return False
-    return True
-
-
-HAS_TORCH = _has_torch()
-needs_torch = pytest.mark.skipif(not HAS_TORCH, reason="torch is not installed in this venv")
 
 
 @pytest.fixture(autouse=True)
@@ -310,7 +300,6 @@ def tiny_snu(tmp_path, shared_mocap) -> Path:
     return root
 
 
-@needs_torch
 def test_train_in_background_on_the_library_sources(tiny_snu, snu_take, tmp_path, mg, ops,
                                                     jobs):
     """The library: a tiny SNU folder (.lab labels) + two clips accepted from discovery on
@@ -354,7 +343,6 @@ def test_train_in_background_on_the_library_sources(tiny_snu, snu_take, tmp_path
     assert {i.terminal for i in _emb().proposals} <= set(model.terminals)
 
 
-@needs_torch
 def test_live_progress_as_the_modal_timer_shows_it(tiny_snu, tmp_path, ops, mg, jobs):
     """Poll a running job like the modal timer does: the panel's stage, message and fraction
     move forward through the training stages while the worker runs."""
@@ -383,7 +371,6 @@ def test_live_progress_as_the_modal_timer_shows_it(tiny_snu, tmp_path, ops, mg, 
     props.running = False
 
 
-@needs_torch
 def test_cancelled_or_failed_training_changes_nothing(tiny_snu, tmp_path, ops, jobs):
     out = tmp_path / "cancelled.mgemb"
     job = jobs.TrainingJob(jobs.TrainInputs([tiny_snu], out, epochs=50)).start()

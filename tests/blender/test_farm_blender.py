@@ -11,7 +11,6 @@ import subprocess
 import sys
 from pathlib import Path
 
-import pytest
 
 REPO = Path(__file__).resolve().parents[2]
 FAKE_BLENDER = Path(__file__).resolve().parent / "fake_blender.py"
@@ -53,9 +52,6 @@ def test_farm_task_through_blenders_command_line(tmp_path):
 HORNS = REPO / "motion_grammar_addon" / "data" / "plays" / "horns_pick_and_roll.json"
 
 
-@pytest.mark.skipif("--allow-infeasible" not in (REPO / "batch_render.py").read_text()
-                    or not HORNS.is_file(),
-                    reason="batch_render.py does not report infeasible plays yet (issue 13)")
 def test_an_infeasible_play_is_rendered_not_retried_and_allowed(tmp_path):
     """The real batch_render.py through Blender's command line: a five-on-five play given
     0.2 s finds no violation-free scene, exits 1 and still renders; the farm calls the task

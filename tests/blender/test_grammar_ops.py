@@ -124,8 +124,6 @@ def rig_with_shipped_library(engine, mg):
     armature, actions = mg("blender_io.armature"), mg("blender_io.actions")
     library_pkg = import_module(engine.__name__ + ".library")
     path = library_pkg.default_library_path()
-    if not path.is_file():
-        pytest.skip(f"no shipped library at {path}")
     library = library_pkg.load_library(path)
     rig = armature.build_armature(library.skeleton, "Player_A2")
     scene = bpy.context.scene

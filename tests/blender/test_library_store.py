@@ -307,3 +307,24 @@ def test_clip_table_names_actions_and_old_pointers_migrate(prefixed_files, tmp_p
     assert all("action" not in c.keys() for c in lib.clips)
     assert [c.action.name for c in lib.clips] == names
     assert bpy.ops.motion_grammar.preview_clip(index=1) == {'FINISHED'}
+
+
+def test_a_library_file_is_named_with_or_without_its_extension(tmp_path, mg):
+    """``lib`` names ``lib.mglib`` wherever the Blender side takes a library file: Load
+    library, the Synthesis panel's Library file, and the scene library built from it."""
+    import shutil
+    lib_pkg = mg("motion_grammar_addon.library")
+    store = mg("blender_io.library_store")
+    synthesis_ops = mg("operators.synthesis_ops")
+    shutil.copy(lib_pkg.default_library_path(), tmp_path / "lib.mglib")
+    bare = tmp_path / "lib"
+    shipped = lib_pkg.load_library(lib_pkg.default_library_path())
+    report = store.load_library_file(bpy.context.scene, bare)
+    assert report is not None and _lib().library_file
+    assert store.build_engine_library(bpy.context.scene).num_clips == shipped.num_clips
+    props = bpy.context.scene.motion_grammar_synthesis
+    props.library_file = str(bare)
+    assert synthesis_ops.run_library(bpy.context).num_clips == shipped.num_clips
+    props.library_file = str(tmp_path / "nothing")
+    with pytest.raises(mg("motion_grammar_addon.errors").LibraryError):
+        synthesis_ops.run_library(bpy.context)

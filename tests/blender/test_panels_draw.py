@@ -32,7 +32,13 @@ def panel_classes(addon, mg):
     return out
 
 
-def draw_all(panel_classes, context=None) -> dict[str, RecordingLayout]:
+# panel idname -> the states it was drawn in (filled by draw_all, read by the last test)
+DRAWN_IN: dict[str, set[str]] = {}
+STATES = ("empty scene", "library loaded", "board drawn", "error shown", "plan applied",
+          "job running", "job failed")
+
+
+def draw_all(panel_classes, context=None, state: str = "") -> dict[str, RecordingLayout]:
     """Draw every panel that polls True; panel idname -> what it drew."""
     context = context or bpy.context
     drawn = {}
@@ -40,6 +46,7 @@ def draw_all(panel_classes, context=None) -> dict[str, RecordingLayout]:
         layout = draw_panel(cls, context)
         if layout is not None:
             drawn[cls.bl_idname] = layout
+            DRAWN_IN.setdefault(cls.bl_idname, set()).add(state)
     return drawn
 
 
@@ -77,7 +84,7 @@ def test_recording_layout_catches_typos(addon):
 
 
 def test_empty_scene(panel_classes):
-    drawn = draw_all(panel_classes)
+    drawn = draw_all(panel_classes, state="empty scene")
     assert {"MOTIONGRAMMAR_PT_library", "MOTIONGRAMMAR_PT_tactics", "MOTIONGRAMMAR_PT_grammar",
             "MOTIONGRAMMAR_PT_synthesis", "MOTIONGRAMMAR_PT_script",
             "MOTIONGRAMMAR_PT_embedding"} <= set(drawn)
@@ -90,7 +97,7 @@ def test_library_loaded(panel_classes, mg):
     store = mg("blender_io.library_store")
     lib = mg("motion_grammar_addon.library")
     store.load_library_file(bpy.context.scene, lib.default_library_path())
-    drawn = draw_all(panel_classes)
+    drawn = draw_all(panel_classes, state="library loaded")
     assert "MOTIONGRAMMAR_PT_library_stats" in drawn and "MOTIONGRAMMAR_PT_library_clip" in drawn
     library_calls = [c for c in drawn["MOTIONGRAMMAR_PT_library"].walk()
                      if c.method == "template_list"]
@@ -106,14 +113,14 @@ def test_board_drawn_and_error_shown(panel_classes, mg):
     diagram = mg("motion_grammar_addon.tactics").load_diagram(PLAYS / "give_and_go.json")
     gpb.draw_diagram(diagram, bpy.context.scene)
     ops.read_board(bpy.context)
-    drawn = draw_all(panel_classes)
+    drawn = draw_all(panel_classes, state="board drawn")
     assert "starts with the ball" in _texts(drawn, "MOTIONGRAMMAR_PT_tactics")
     # an error shown: a shot by a defender, read from the board
     raw = diagram.to_json()
     raw["elements"] = [{"type": "shoot", "player": "D1"}]
     gpb.draw_diagram(mg("motion_grammar_addon.tactics").load_diagram(raw), bpy.context.scene)
     ops.read_board(bpy.context)
-    drawn = draw_all(panel_classes)
+    drawn = draw_all(panel_classes, state="error shown")
     text = _texts(drawn, "MOTIONGRAMMAR_PT_tactics")
     assert "problem(s)" in text and "cannot shoot" in text       # the list's rows, drawn
     assert "motion_grammar.tactics_select_stroke" in drawn["MOTIONGRAMMAR_PT_tactics"].operators()
@@ -125,7 +132,7 @@ def test_plan_applied(panel_classes, mg, library, plan):
     rig = bpy.data.objects[next(iter(result.rigs.values()))]
     scene = bpy.context.scene
     context = ContextOverride(active_object=rig, object=rig)
-    drawn = draw_all(panel_classes, context)
+    drawn = draw_all(panel_classes, context, state="plan applied")
     grammar = _texts(drawn, "MOTIONGRAMMAR_PT_grammar")
     assert f"{rig.name}:" in grammar and "strip(s)" in grammar
     # after Validate and Suggest the panel lists the next actions with Append buttons
@@ -136,7 +143,7 @@ def test_plan_applied(panel_classes, mg, library, plan):
     gp.message, gp.valid, gp.complete = "valid so far", True, False
     item = gp.suggestions.add()
     item.name, item.clips = "dribble", 3
-    drawn = draw_all(panel_classes, context)
+    drawn = draw_all(panel_classes, context, state="plan applied")
     assert "motion_grammar.append_action" in drawn["MOTIONGRAMMAR_PT_grammar"].operators()
     assert "valid so far" in _texts(drawn, "MOTIONGRAMMAR_PT_grammar")
 
@@ -148,7 +155,7 @@ def test_jobs_running_and_failed(panel_classes):
     synthesis.running, synthesis.iteration, synthesis.elapsed = True, 120, 1.5
     script.running, script.status = True, "sampling"
     embedding.running, embedding.stage, embedding.epoch = True, "autoencoder", 3
-    drawn = draw_all(panel_classes)
+    drawn = draw_all(panel_classes, state="job running")
     assert "motion_grammar.synthesize_cancel" in drawn["MOTIONGRAMMAR_PT_synthesis"].operators()
     assert "Iteration 120" in _texts(drawn, "MOTIONGRAMMAR_PT_synthesis")
     assert "motion_grammar.script_cancel" in drawn["MOTIONGRAMMAR_PT_script"].operators()
@@ -158,6 +165,20 @@ def test_jobs_running_and_failed(panel_classes):
     synthesis.running, synthesis.status = False, "Failed: the sketch has no players"
     script.running, script.status = False, "Failed: no character found"
     embedding.running, embedding.status = False, "Failed: torch is not installed"
-    drawn = draw_all(panel_classes)
+    drawn = draw_all(panel_classes, state="job failed")
     assert "Failed: the sketch has no players" in _texts(drawn, "MOTIONGRAMMAR_PT_synthesis")
     assert "Failed: no character found" in _texts(drawn, "MOTIONGRAMMAR_PT_script")
+
+
+def test_every_panel_is_drawn_in_the_states(panel_classes):
+    """After the states above (this file runs top to bottom): every panel drew in at least
+    one of them, and every always-shown panel in every state."""
+    seen = set().union(*DRAWN_IN.values()) if DRAWN_IN else set()
+    assert seen == set(STATES), f"run the whole file: states drawn so far {sorted(seen)}"
+    never = [cls.bl_idname for cls in panel_classes if cls.bl_idname not in DRAWN_IN]
+    assert not never, f"panels no state draws: {never}"
+    always = {"MOTIONGRAMMAR_PT_library", "MOTIONGRAMMAR_PT_tactics",
+              "MOTIONGRAMMAR_PT_synthesis", "MOTIONGRAMMAR_PT_script",
+              "MOTIONGRAMMAR_PT_embedding"}
+    assert all(DRAWN_IN[name] == set(STATES) for name in always), \
+        {name: sorted(set(STATES) - DRAWN_IN[name]) for name in always}

@@ -299,8 +299,6 @@ def test_modal_poll_reports_progress_then_applies(addon, mg, library):
 def test_synthesize_from_the_sketch_of_the_sample_blend(addon, mg):
     """The viewport road: the Tactics Grease Pencil sketch of the shipped sample .blend."""
     sample = REPO / "sample_blends" / "pass_and_shoot.blend"
-    if not sample.is_file():
-        pytest.skip("sample_blends/pass_and_shoot.blend not built (run sample_blends/make_sample.py)")
     bpy.ops.wm.open_mainfile(filepath=str(sample))
     props = bpy.context.scene.motion_grammar_synthesis
     props.source = 'SKETCH'

@@ -289,6 +289,13 @@ def test_a_library_path_works_without_its_extension(shared_mocap: Path, tmp_path
     assert json.loads(capsys.readouterr().out)["terminals"] == {"dribble": 1}
     assert cli_main(["library", "clips", str(out), "--json"]) == 0
     assert load_library(out).num_clips == 1 == load_library(tmp_path / "lib.mglib").num_clips
+    # synthesize takes it too (the shipped library under a bare name)
+    (tmp_path / "shipped.mglib").write_bytes(default_library_path().read_bytes())
+    play = default_library_path().parents[1] / "plays" / "pass_and_shoot.json"
+    plan = tmp_path / "plan.json"
+    assert cli_main(["synthesize", str(play), "--library", str(tmp_path / "shipped"),
+                     "--out", str(plan), "--time-limit", "1", "--chains", "1", "--json"]) == 0
+    assert json.loads(plan.read_text())["format"] == "motion-grammar/plan@1"
 
 
 def test_cmu69_extra_source_with_auto_locomotion(shared_mocap: Path) -> None:

@@ -24,7 +24,6 @@ from motion_grammar_addon.synthesis import CancelToken, read_plan, synthesize, w
 REPO = Path(__file__).resolve().parents[2]
 PLAYS = REPO / "motion_grammar_addon" / "data" / "plays"
 PLAY_NAMES = sorted(p.stem for p in PLAYS.glob("*.json"))
-RIM = np.array([0.0, 0.0])
 
 # The checker's own tolerances (the documented ones of docs/synthesis.md, restated here).
 TOL = {"start": 0.05, "path_end": 1.0, "pass_facing": 60.0, "shot_facing": 50.0,
