@@ -377,6 +377,9 @@ def clear_board(obj) -> None:
             bpy.data.curves.remove(data)
 
 
+LABEL_MATERIAL = "MG Label"      # near black in the viewport and in renders (4.5 and 5.0)
+
+
 def _label(coll, label: sketch.Label):
     """A text object on the player's circle: the id, plus 'marks'/'facing' as properties."""
     pid, at = label.text, label.at
@@ -384,9 +387,7 @@ def _label(coll, label: sketch.Label):
     curve.body = pid
     curve.align_x, curve.align_y = 'CENTER', 'CENTER'
     curve.size = 0.34
-    mat = bpy.data.materials.get("MG Label") or bpy.data.materials.new("MG Label")
-    mat.diffuse_color = (0.02, 0.02, 0.02, 1.0)
-    curve.materials.append(mat)
+    curve.materials.append(compat.surface_material(LABEL_MATERIAL, (0.02, 0.02, 0.02, 1.0)))
     obj = bpy.data.objects.new(f"Label {pid}", curve)
     obj.location = (float(at[0]), float(at[1]), BOARD_Z + 0.002)
     obj.rotation_euler = (0.0, 0.0, math.pi)   # upright in the top camera (basket at the top)
