@@ -41,6 +41,7 @@ from ..blender_io.takes import (TAKE_FRAME_START, find_take, import_take, take_f
                                 take_source)
 from ..motion_grammar_addon.embedding.discover import clip_events, propose_clips
 from ..motion_grammar_addon.errors import LibraryError, MotionGrammarError
+from ..motion_grammar_addon.library.build import clip_id_of
 from ..motion_grammar_addon.library.terminals import BASKETBALL_TERMINALS
 from ._common import CancelJobOperator, JobOperator, StatusProgress, report_error
 
@@ -328,11 +329,6 @@ def default_model_file(scene) -> Path:
     return scratch_folder(scene) / f"{stem}_embedding{MODEL_SUFFIX}"
 
 
-def clip_id(path: str, start: int, end: int, label: str) -> str:
-    """The library's id of a CSV clip (``library.build``: ``<stem>:<start>-<end>:<label>``)."""
-    return f"{Path(path).stem}:{start}-{end}:{label}"
-
-
 def _read_rows(csv_path: Path) -> list[tuple[str, int, int, str, int]]:
     if not csv_path.is_file():
         return []
@@ -389,7 +385,7 @@ def add_accepted(scene, progress=None) -> tuple[int, int, "library_store.ImportR
     props.discovered_csv = str(csv_path)
     in_library = {c.name for c in lib_props.clips}
     for item, row in zip(todo, wanted):
-        cid = clip_id(row[0], row[1], row[2], row[3])
+        cid = clip_id_of(row[0], row[1], row[2], row[3])
         if cid not in in_library:
             log.warning("clip %s was not found in the library after the import", cid)
         item.added_clip = cid

@@ -499,6 +499,12 @@ def _read_takes(labels: _Labels, by_file: dict[Path, list[int]], units: str, fps
     return rows
 
 
+def clip_id_of(file: Path | str, start: int, end: int, label: str) -> str:
+    """A clip's id, ``<file stem>:<start>-<end>:<label>`` (inclusive source frames; a second
+    clip of the same span and label gets ``#2``)."""
+    return f"{Path(file).stem}:{start}-{end}:{label}"
+
+
 def _clip_table(segments: list[Segment], cuts: dict[int, _Cut],
                 partners: dict[int, int]) -> list[Clip]:
     """Clip records in row order: ids first (partners refer to them), then the records."""
@@ -507,7 +513,7 @@ def _clip_table(segments: list[Segment], cuts: dict[int, _Cut],
     order = sorted(cuts, key=lambda i: cuts[i].offset)      # row order
     for index in order:
         cut = cuts[index]
-        base = f"{segments[index].file.stem}:{cut.start}-{cut.end}:{segments[index].label}"
+        base = clip_id_of(segments[index].file, cut.start, cut.end, segments[index].label)
         seen[base] += 1
         ids[index] = base if seen[base] == 1 else f"{base}#{seen[base]}"
     clips: list[Clip] = []

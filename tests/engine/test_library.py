@@ -378,3 +378,14 @@ def test_segments_given_directly_build_the_csv_library(shared_mocap: Path, tmp_p
         np.testing.assert_array_equal(getattr(direct, name), getattr(from_csv, name))
     with pytest.raises(LibraryError, match="no sources given"):
         build_library([], segments=[])
+
+
+def test_every_clip_id_is_its_span(snu: ActionLibrary) -> None:
+    """``clip_id_of`` is the one place a clip id is made (the Blender side finds the clips
+    it added by it): every clip but the mirrored copies is ``<stem>:<start>-<end>:<label>``."""
+    from motion_grammar_addon.library.build import clip_id_of
+    from motion_grammar_addon.library.mirror import MIRROR_SUFFIX
+    plain = [c for c in snu.clips if not c.clip_id.endswith(MIRROR_SUFFIX)]
+    assert len(plain) > 100
+    assert all(c.clip_id.split("#")[0] == clip_id_of(c.source, c.start, c.end, c.label)
+               for c in plain)
