@@ -26,7 +26,6 @@ from __future__ import annotations
 import csv
 import logging
 import os
-import tempfile
 import uuid
 from pathlib import Path
 
@@ -393,8 +392,7 @@ def add_accepted(scene, progress=None) -> tuple[int, int, "library_store.ImportR
     return len(todo), len(new_rows), report
 
 
-def training_inputs(scene, folder: str = "", work_dir: Path | None = None,
-                    ) -> tuple[list[Path], list]:
+def training_inputs(scene, folder: str = "") -> tuple[list[Path], list]:
     """What to train on: ``folder`` alone; else the library's sources: SNU-layout folders as
     they are, and the labelled segments of every other source (CSV rows, ``<label>_*.bvh``
     files, the clips added from discovery), which the corpus reads directly. Spans in takes
@@ -406,7 +404,7 @@ def training_inputs(scene, folder: str = "", work_dir: Path | None = None,
                                hint="choose a folder of BVH files (SNU layout or plain)")
         return [path], []
     lib_props = library_store.props(scene)
-    if not len(lib_props.sources) or work_dir is None:
+    if not len(lib_props.sources):
         raise LibraryError("the library has no source takes to train on",
                            where=f"scene {scene.name!r}",
                            hint="import a folder in the Library panel, or choose a folder to "
@@ -446,9 +444,7 @@ class MOTIONGRAMMAR_OT_train_embedding(JobOperator, bpy.types.Operator):
         props = settings(context)
         try:
             import_torch(threads=1)          # main thread: a missing torch is reported now
-            with tempfile.TemporaryDirectory(prefix="mg_train_") as work_dir:
-                sources, segments = training_inputs(context.scene, props.train_folder,
-                                                    Path(work_dir))
+            sources, segments = training_inputs(context.scene, props.train_folder)
         except MotionGrammarError as exc:
             report_error(self.report, exc)
             props.status = f"Failed: {exc}"

@@ -313,9 +313,7 @@ def test_train_in_background_on_the_library_sources(tiny_snu, snu_take, tmp_path
         item.state = 'ACCEPTED'
     assert bpy.ops.motion_grammar.add_discovered_clips() == {'FINISHED'}
 
-    work = tmp_path / "work"
-    work.mkdir()
-    sources, segments = ops.training_inputs(bpy.context.scene, "", work)
+    sources, segments = ops.training_inputs(bpy.context.scene)   # no scratch folder needed
     assert sources == [tiny_snu.resolve()] and len(segments) == 2
     corpus = mg("motion_grammar_addon.embedding.corpus")
     takes, _terms = corpus.load_corpus(sources, segments=segments)
@@ -334,7 +332,6 @@ def test_train_in_background_on_the_library_sources(tiny_snu, snu_take, tmp_path
     model = mg("motion_grammar_addon.embedding.bundle").load_model(model_path)
     assert model.info["takes"] == ["s_003_1_1", "s_004_1_1", "s_004_1_2"]
     assert model.info["epochs"] == 1 and model.info["labelled_frames"] == labelled
-    assert not list(work.iterdir()) or all(p.suffix == ".csv" for p in work.iterdir())
     assert {"dribble", "pass", "catch"} <= set(model.terminals)
     assert not props.running and "Trained on" in props.status
     # the scene's model is now the one Discover uses
