@@ -37,7 +37,7 @@ from ..motion_grammar_addon.retarget.rigify import deform_rig, is_generated_rigi
 from ..motion_grammar_addon.retarget.sources import parse_rig, parse_source
 from . import characters
 from .actions import write_channel_keys
-from .rigify import Channels, drive_fk
+from .rigify import Channels, drive_fk, repoint_rig
 from .tracks import clear_tracks, track_name
 
 log = logging.getLogger(__name__)
@@ -317,23 +317,6 @@ def _clear_motion(obj) -> None:
             ad.nla_tracks.remove(track)
 
 
-def _keep_rig_drivers(obj, template) -> None:
-    """A rig copy that keeps working as a rig: its drivers (Rigify's IK/FK switches and
-    follow options) and constraints read the copy, not the template; no action, no NLA."""
-    _clear_motion(obj)
-    ad = obj.animation_data
-    if ad is not None:
-        for fc in ad.drivers:
-            for var in fc.driver.variables:
-                for t in var.targets:
-                    if t.id == template:
-                        t.id = obj
-    for pb in obj.pose.bones:
-        for con in pb.constraints:
-            if getattr(con, "target", None) == template:
-                con.target = obj
-
-
 def make_player(template, player: str, team: str, play: str, coll, convention: str, *,
                 rigify_fk: bool = False):
     """A copy of ``template`` (armature data and child meshes) for ``player``. A generated
@@ -342,7 +325,8 @@ def make_player(template, player: str, team: str, play: str, coll, convention: s
     obj = template.copy()
     obj.data = template.data.copy()
     if rigify_fk:
-        _keep_rig_drivers(obj, template)
+        _clear_motion(obj)
+        repoint_rig(obj, template)
     else:
         obj.animation_data_clear()
     obj.parent = None
