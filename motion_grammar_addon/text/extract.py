@@ -1111,7 +1111,22 @@ def _object_and_targets(verb: Any, sent: Any, state: _State, s_index: int, known
                     name = _noun_phrase(node)
                     targets.append(Target(prep.lemma_.lower(), name, token=node.i))
                     state.objects.append(name)
-    if obj is None and state.verb_terminal == "pass":
+    if obj is None:
+        obj, obj_token, receives, more = _receiver_fallback(verb, state, lemma, known, exclude,
+                                                            action_ids)
+        receives_thing = receives_thing if receives is None else receives
+        targets += more
+    return _Roles(obj, targets, temporal, receives_thing, thing, obj_token)
+
+
+def _receiver_fallback(verb: Any, state: _State, lemma: str, known: set[str], exclude: set[str],
+                       action_ids: set[int]) -> tuple[str | None, int, bool | None, list[Target]]:
+    """A verb's object character when its own words gave none: a pass's receiver the parser
+    made the subject of a participle, else a hand-over's stray receiver with its places.
+    (object, its token, whether it receives the thing (None: no hand-over looked at), targets)."""
+    obj: str | None = None
+    obj_token = -1
+    if state.verb_terminal == "pass":
         # "finds the shooting guard streaking down the left side": the parser makes the
         # receiver the subject of the participle
         obj, obj_token = next(((_name_of(n, known), n.i) for c in verb.children
@@ -1120,12 +1135,13 @@ def _object_and_targets(verb: Any, sent: Any, state: _State, s_index: int, known
                                and _name_of(n, known) not in (None, *exclude)), (None, -1))
     if obj is None and _hands_over(lemma, state):
         obj, obj_token = _stray_receiver(verb, action_ids, known)
-        receives_thing = obj is not None
+        targets = []
         if obj is not None:     # "sends it to A3 on the other wing", A3 tagged a verb
-            targets += [Target(g.lemma_.lower(), _noun_phrase(p), token=p.i)
-                        for g in verb.doc[obj_token].children if g.dep_ == "prep"
-                        for p in g.children if p.dep_ == "pobj" and p._.mg_place]
-    return _Roles(obj, targets, temporal, receives_thing, thing, obj_token)
+            targets = [Target(g.lemma_.lower(), _noun_phrase(p), token=p.i)
+                       for g in verb.doc[obj_token].children if g.dep_ == "prep"
+                       for p in g.children if p.dep_ == "pobj" and p._.mg_place]
+        return obj, obj_token, obj is not None, targets
+    return obj, obj_token, None, []
 
 
 def _verb_preps(verb: Any, sent: Any, objects: list[Any], agent: Any, lemma: str,
