@@ -26,7 +26,6 @@ from __future__ import annotations
 import csv
 import logging
 import os
-import tempfile
 import uuid
 from pathlib import Path
 
@@ -41,6 +40,7 @@ from ..blender_io.takes import (TAKE_FRAME_START, find_take, import_take, take_f
                                 take_source)
 from ..motion_grammar_addon.embedding.discover import clip_events, propose_clips
 from ..motion_grammar_addon.errors import LibraryError, MotionGrammarError
+from ..motion_grammar_addon.library.build import clip_id_of
 from ..motion_grammar_addon.library.terminals import BASKETBALL_TERMINALS
 from ._common import CancelJobOperator, JobOperator, StatusProgress, report_error
 
@@ -328,11 +328,6 @@ def default_model_file(scene) -> Path:
     return scratch_folder(scene) / f"{stem}_embedding{MODEL_SUFFIX}"
 
 
-def clip_id(path: str, start: int, end: int, label: str) -> str:
-    """The library's id of a CSV clip (``library.build``: ``<stem>:<start>-<end>:<label>``)."""
-    return f"{Path(path).stem}:{start}-{end}:{label}"
-
-
 def _read_rows(csv_path: Path) -> list[tuple[str, int, int, str, int]]:
     if not csv_path.is_file():
         return []
@@ -344,8 +339,9 @@ def _read_rows(csv_path: Path) -> list[tuple[str, int, int, str, int]]:
 
 def add_accepted(scene, progress=None) -> tuple[int, int, "library_store.ImportReport | None"]:
     """Add accepted, not yet added clips to the library. Returns (clips asked, rows new to
-    the CSV, E's import report or None when nothing was asked). On failure the CSV is put
-    back as it was and the scene is unchanged (``import_sources`` rolls its part back)."""
+    the CSV, the library import's report or None when nothing was asked). On failure the CSV
+    is put back as it was and the scene is unchanged (``import_sources`` rolls its part
+    back)."""
     props = settings_of(scene)
     todo = [item for item in props.proposals if item.state == 'ACCEPTED' and not item.added_clip]
     if not todo:
@@ -388,7 +384,7 @@ def add_accepted(scene, progress=None) -> tuple[int, int, "library_store.ImportR
     props.discovered_csv = str(csv_path)
     in_library = {c.name for c in lib_props.clips}
     for item, row in zip(todo, wanted):
-        cid = clip_id(row[0], row[1], row[2], row[3])
+        cid = clip_id_of(row[0], row[1], row[2], row[3])
         if cid not in in_library:
             log.warning("clip %s was not found in the library after the import", cid)
         item.added_clip = cid
@@ -396,8 +392,7 @@ def add_accepted(scene, progress=None) -> tuple[int, int, "library_store.ImportR
     return len(todo), len(new_rows), report
 
 
-def training_inputs(scene, folder: str = "", work_dir: Path | None = None,
-                    ) -> tuple[list[Path], list]:
+def training_inputs(scene, folder: str = "") -> tuple[list[Path], list]:
     """What to train on: ``folder`` alone; else the library's sources: SNU-layout folders as
     they are, and the labelled segments of every other source (CSV rows, ``<label>_*.bvh``
     files, the clips added from discovery), which the corpus reads directly. Spans in takes
@@ -409,7 +404,7 @@ def training_inputs(scene, folder: str = "", work_dir: Path | None = None,
                                hint="choose a folder of BVH files (SNU layout or plain)")
         return [path], []
     lib_props = library_store.props(scene)
-    if not len(lib_props.sources) or work_dir is None:
+    if not len(lib_props.sources):
         raise LibraryError("the library has no source takes to train on",
                            where=f"scene {scene.name!r}",
                            hint="import a folder in the Library panel, or choose a folder to "
@@ -449,9 +444,7 @@ class MOTIONGRAMMAR_OT_train_embedding(JobOperator, bpy.types.Operator):
         props = settings(context)
         try:
             import_torch(threads=1)          # main thread: a missing torch is reported now
-            with tempfile.TemporaryDirectory(prefix="mg_train_") as work_dir:
-                sources, segments = training_inputs(context.scene, props.train_folder,
-                                                    Path(work_dir))
+            sources, segments = training_inputs(context.scene, props.train_folder)
         except MotionGrammarError as exc:
             report_error(self.report, exc)
             props.status = f"Failed: {exc}"

@@ -1028,6 +1028,23 @@ class _Roles:
     obj_token: int = -1
 
 
+def _passive_object(verb: Any, state: _State, s_index: int, known: set[str],
+                    exclude: set[str]) -> tuple[str | None, int, list[Any]]:
+    """A passive verb's object character and its token (the one screened, guarded, ...; None,
+    -1 when not found) and the passive subjects, which count among the verb's objects."""
+    obj: str | None = None
+    obj_token = -1
+    patients = [c for c in verb.children if c.dep_ == "nsubjpass"]
+    if patients and patients[0].lower_ in {"who", "that"} and verb.dep_ == "relcl":
+        mention = _relative_head(verb, state, s_index, known)   # "Sam, who is guarded by"
+        if mention is not None and not mention.is_group and mention.name not in exclude:
+            obj, obj_token = mention.name, verb.head.i
+    elif not patients and verb.dep_ in {"acl", "advcl"} and state.last_subjects and \
+            state.last_subjects[-1] not in exclude:
+        obj = state.last_subjects[-1]        # "Marcus dribbles ..., guarded by D1"
+    return obj, obj_token, patients
+
+
 def _object_and_targets(verb: Any, sent: Any, state: _State, s_index: int, known: set[str],
                         exclude: set[str], action_ids: set[int], repaired: bool) -> _Roles:
     """The object character (an interaction), the prepositional targets, and the temporal
@@ -1043,14 +1060,7 @@ def _object_and_targets(verb: Any, sent: Any, state: _State, s_index: int, known
                and c.pos_ != "ADP"]
     agent = _passive_agent(verb)
     if agent is not None:         # "D2 is screened by A4": D2 is the one screened
-        patients = [c for c in verb.children if c.dep_ == "nsubjpass"]
-        if patients and patients[0].lower_ in {"who", "that"} and verb.dep_ == "relcl":
-            mention = _relative_head(verb, state, s_index, known)   # "Sam, who is guarded by"
-            if mention is not None and not mention.is_group and mention.name not in exclude:
-                obj, obj_token = mention.name, verb.head.i
-        elif not patients and verb.dep_ in {"acl", "advcl"} and state.last_subjects and \
-                state.last_subjects[-1] not in exclude:
-            obj = state.last_subjects[-1]        # "Marcus dribbles ..., guarded by D1"
+        obj, obj_token, patients = _passive_object(verb, state, s_index, known, exclude)
         objects += patients
     if repaired and verb.i + 1 < sent.end:
         objects.append(verb.nbor(1))
@@ -1101,7 +1111,22 @@ def _object_and_targets(verb: Any, sent: Any, state: _State, s_index: int, known
                     name = _noun_phrase(node)
                     targets.append(Target(prep.lemma_.lower(), name, token=node.i))
                     state.objects.append(name)
-    if obj is None and state.verb_terminal == "pass":
+    if obj is None:
+        obj, obj_token, receives, more = _receiver_fallback(verb, state, lemma, known, exclude,
+                                                            action_ids)
+        receives_thing = receives_thing if receives is None else receives
+        targets += more
+    return _Roles(obj, targets, temporal, receives_thing, thing, obj_token)
+
+
+def _receiver_fallback(verb: Any, state: _State, lemma: str, known: set[str], exclude: set[str],
+                       action_ids: set[int]) -> tuple[str | None, int, bool | None, list[Target]]:
+    """A verb's object character when its own words gave none: a pass's receiver the parser
+    made the subject of a participle, else a hand-over's stray receiver with its places.
+    (object, its token, whether it receives the thing (None: no hand-over looked at), targets)."""
+    obj: str | None = None
+    obj_token = -1
+    if state.verb_terminal == "pass":
         # "finds the shooting guard streaking down the left side": the parser makes the
         # receiver the subject of the participle
         obj, obj_token = next(((_name_of(n, known), n.i) for c in verb.children
@@ -1110,12 +1135,13 @@ def _object_and_targets(verb: Any, sent: Any, state: _State, s_index: int, known
                                and _name_of(n, known) not in (None, *exclude)), (None, -1))
     if obj is None and _hands_over(lemma, state):
         obj, obj_token = _stray_receiver(verb, action_ids, known)
-        receives_thing = obj is not None
+        targets = []
         if obj is not None:     # "sends it to A3 on the other wing", A3 tagged a verb
-            targets += [Target(g.lemma_.lower(), _noun_phrase(p), token=p.i)
-                        for g in verb.doc[obj_token].children if g.dep_ == "prep"
-                        for p in g.children if p.dep_ == "pobj" and p._.mg_place]
-    return _Roles(obj, targets, temporal, receives_thing, thing, obj_token)
+            targets = [Target(g.lemma_.lower(), _noun_phrase(p), token=p.i)
+                       for g in verb.doc[obj_token].children if g.dep_ == "prep"
+                       for p in g.children if p.dep_ == "pobj" and p._.mg_place]
+        return obj, obj_token, obj is not None, targets
+    return obj, obj_token, None, []
 
 
 def _verb_preps(verb: Any, sent: Any, objects: list[Any], agent: Any, lemma: str,

@@ -20,16 +20,6 @@ import pytest
 REPO = Path(__file__).resolve().parents[2]
 
 
-def _has_torch() -> bool:
-    try:
-        import torch  # noqa: F401
-    except ImportError:
-        return False
-    return True
-
-
-HAS_TORCH = _has_torch()
-needs_torch = pytest.mark.skipif(not HAS_TORCH, reason="torch is not installed in this venv")
 
 
 @pytest.fixture(autouse=True)
@@ -296,7 +286,6 @@ def test_relabel_offers_the_grammars_terminals(mg, ops):
 
 
 # ------------------------------------------------------------------ training
-@needs_torch
 def test_train_in_background_on_the_library_sources(tiny_snu, snu_take, tmp_path, mg, ops,
                                                     jobs):
     """The library: a tiny SNU folder (.lab labels) + two clips accepted from discovery on
@@ -310,9 +299,7 @@ def test_train_in_background_on_the_library_sources(tiny_snu, snu_take, tmp_path
         item.state = 'ACCEPTED'
     assert bpy.ops.motion_grammar.add_discovered_clips() == {'FINISHED'}
 
-    work = tmp_path / "work"
-    work.mkdir()
-    sources, segments = ops.training_inputs(bpy.context.scene, "", work)
+    sources, segments = ops.training_inputs(bpy.context.scene)   # no scratch folder needed
     assert sources == [tiny_snu.resolve()] and len(segments) == 2
     corpus = mg("motion_grammar_addon.embedding.corpus")
     takes, _terms = corpus.load_corpus(sources, segments=segments)
@@ -331,7 +318,6 @@ def test_train_in_background_on_the_library_sources(tiny_snu, snu_take, tmp_path
     model = mg("motion_grammar_addon.embedding.bundle").load_model(model_path)
     assert model.info["takes"] == ["s_003_1_1", "s_004_1_1", "s_004_1_2"]
     assert model.info["epochs"] == 1 and model.info["labelled_frames"] == labelled
-    assert not list(work.iterdir()) or all(p.suffix == ".csv" for p in work.iterdir())
     assert {"dribble", "pass", "catch"} <= set(model.terminals)
     assert not props.running and "Trained on" in props.status
     # the scene's model is now the one Discover uses
@@ -340,7 +326,6 @@ def test_train_in_background_on_the_library_sources(tiny_snu, snu_take, tmp_path
     assert {i.terminal for i in _emb().proposals} <= set(model.terminals)
 
 
-@needs_torch
 def test_live_progress_as_the_modal_timer_shows_it(tiny_snu, tmp_path, ops, mg, jobs):
     """Poll a running job like the modal timer does: the panel's stage, message and fraction
     move forward through the training stages while the worker runs."""
@@ -369,7 +354,6 @@ def test_live_progress_as_the_modal_timer_shows_it(tiny_snu, tmp_path, ops, mg, 
     props.running = False
 
 
-@needs_torch
 def test_cancelled_or_failed_training_changes_nothing(tiny_snu, tmp_path, ops, jobs):
     out = tmp_path / "cancelled.mgemb"
     job = jobs.TrainingJob(jobs.TrainInputs([tiny_snu], out, epochs=50)).start()

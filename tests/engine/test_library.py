@@ -289,6 +289,13 @@ def test_a_library_path_works_without_its_extension(shared_mocap: Path, tmp_path
     assert json.loads(capsys.readouterr().out)["terminals"] == {"dribble": 1}
     assert cli_main(["library", "clips", str(out), "--json"]) == 0
     assert load_library(out).num_clips == 1 == load_library(tmp_path / "lib.mglib").num_clips
+    # synthesize takes it too (the shipped library under a bare name)
+    (tmp_path / "shipped.mglib").write_bytes(default_library_path().read_bytes())
+    play = default_library_path().parents[1] / "plays" / "pass_and_shoot.json"
+    plan = tmp_path / "plan.json"
+    assert cli_main(["synthesize", str(play), "--library", str(tmp_path / "shipped"),
+                     "--out", str(plan), "--time-limit", "1", "--chains", "1", "--json"]) == 0
+    assert json.loads(plan.read_text())["format"] == "motion-grammar/plan@1"
 
 
 def test_cmu69_extra_source_with_auto_locomotion(shared_mocap: Path) -> None:
@@ -371,3 +378,14 @@ def test_segments_given_directly_build_the_csv_library(shared_mocap: Path, tmp_p
         np.testing.assert_array_equal(getattr(direct, name), getattr(from_csv, name))
     with pytest.raises(LibraryError, match="no sources given"):
         build_library([], segments=[])
+
+
+def test_every_clip_id_is_its_span(snu: ActionLibrary) -> None:
+    """``clip_id_of`` is the one place a clip id is made (the Blender side finds the clips
+    it added by it): every clip but the mirrored copies is ``<stem>:<start>-<end>:<label>``."""
+    from motion_grammar_addon.library.build import clip_id_of
+    from motion_grammar_addon.library.mirror import MIRROR_SUFFIX
+    plain = [c for c in snu.clips if not c.clip_id.endswith(MIRROR_SUFFIX)]
+    assert len(plain) > 100
+    assert all(c.clip_id.split("#")[0] == clip_id_of(c.source, c.start, c.end, c.label)
+               for c in plain)
