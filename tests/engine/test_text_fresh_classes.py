@@ -13,17 +13,10 @@ import pytest
 
 from motion_grammar_addon.text import extract_script
 from motion_grammar_addon.text.evaluate import chains, evaluate_annotated
-from motion_grammar_addon.text.staging import choose_labels, stage_script
+from motion_grammar_addon.text.staging import stage_script
+from text_support import terminal_labels
 
 pytestmark = pytest.mark.usefixtures("vector_cache")
-
-
-def _labels(text: str, mapper) -> dict[str, list[str]]:
-    parsed = extract_script(text)
-    labels = choose_labels(parsed, mapper)
-    return {c.name: [labels[(c.name, k)][0] if not a.passive else a.verb
-                     for k, a in enumerate(c.actions) if not a.passive or a.verb == "catch"]
-            for c in parsed.characters}
 
 
 @pytest.mark.parametrize("text,who,terminals", [
@@ -42,7 +35,7 @@ def _labels(text: str, mapper) -> dict[str, list[str]]:
     ("Quinn posts up on the right block.", "Quinn", []),
 ])
 def test_fresh_basketball_words_become_their_terminals(library_mapper, text, who, terminals):
-    got = _labels(text, library_mapper)
+    got = terminal_labels(text, library_mapper)
     assert got.get(who, []) == terminals, got
 
 
@@ -149,7 +142,7 @@ def test_a_receiver_named_as_the_subject_of_a_participle_and_a_thing_as_subject(
 
 
 def test_a_screen_used_and_a_defender_going_under_it(library_mapper):
-    got = _labels("Kim sets a ball screen for Jo. Jo uses it and drives to the rim. Her "
+    got = terminal_labels("Kim sets a ball screen for Jo. Jo uses it and drives to the rim. Her "
                   "defender goes under the screen.", library_mapper)
     assert got["Jo"] == ["dribble"] and got["her defender"] == ["run"], got
 

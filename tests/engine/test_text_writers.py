@@ -15,19 +15,12 @@ import pytest
 from motion_grammar_addon.text import VerbMapper, extract_script
 from motion_grammar_addon.text.evaluate import chains, evaluate_annotated
 from motion_grammar_addon.text.lexicon import load_lexicon, read_lexicon
-from motion_grammar_addon.text.staging import choose_labels, stage_script
+from motion_grammar_addon.text.staging import stage_script
+from text_support import terminal_labels
 
 pytestmark = pytest.mark.usefixtures("vector_cache")
 REPO = Path(__file__).resolve().parents[2]
 DATA = REPO / "tests" / "data"
-
-
-def _labels(text: str, mapper) -> dict[str, list[str]]:
-    parsed = extract_script(text)
-    labels = choose_labels(parsed, mapper)
-    return {c.name: [labels[(c.name, k)][0] if not a.passive else a.verb
-                     for k, a in enumerate(c.actions) if not a.passive or a.verb == "catch"]
-            for c in parsed.characters}
 
 
 def test_a_pronoun_in_a_coordinated_clause_is_the_ball_holder():
@@ -61,13 +54,13 @@ def test_a_short_sentence_whose_verb_is_tagged_as_a_noun_is_read():
     ("Kim swings the ball to Dara.", "Kim", "pass"),
 ])
 def test_basketball_vocabulary_becomes_the_right_terminal(library_mapper, text, who, terminal):
-    assert _labels(text, library_mapper)[who][0] == terminal
+    assert terminal_labels(text, library_mapper)[who][0] == terminal
 
 
 def test_role_nouns_are_characters_and_the_ball_holder_carries_over(library_mapper):
     text = ("The point guard brings the ball up the court. The center sets a screen for her. "
             "She drives and passes to the center, who lays it up.")
-    got = _labels(text, library_mapper)
+    got = terminal_labels(text, library_mapper)
     assert got["point guard"] == ["dribble", "dribble", "pass"], got
     assert got["center"][-2:] == ["catch", "layup"], got
 
